@@ -1,0 +1,55 @@
+"""The `graspdiagram` command: one sub-command per job, each defined beside the code it runs.
+
+Each module in COMMAND_MODULES exposes `register(sub, bench_sub)`, which adds its sub-commands
+(and its `bench WHAT` entries) and sets `func` on each. User errors (GraspDiagramError) print the problem and the fix and exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from graspdiagram.errors import GraspDiagramError
+
+COMMAND_MODULES = [
+    "graspdiagram.commands.station",  # sim, bench station
+    "graspdiagram.commands.single_demo",  # demo, bench single-demo
+    "graspdiagram.commands.voice",  # hear, bench voice
+    "graspdiagram.commands.objects",  # objects list|show|forget|rename|export|import
+    "graspdiagram.commands.cpcvv",  # data synth|render, train cpcvv, bench cpcvv
+    "graspdiagram.commands.registration",  # hands, segment, learn, bench registration
+]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="graspdiagram",
+        description="Teach a robot arm to grasp an object from one demonstration (Drake).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    bench = sub.add_parser("bench", help="benchmarks (JSON out)")
+    bench_sub = bench.add_subparsers(dest="bench", required=True, metavar="WHAT")
+    for name in COMMAND_MODULES:
+        module = importlib.import_module(name)
+        module.register(sub, bench_sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except GraspDiagramError as err:
+        print(f"error: {err.problem}", file=sys.stderr)
+        if err.fix:
+            print(f"  fix: {err.fix}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

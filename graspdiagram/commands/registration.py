@@ -1,0 +1,5 @@
+"""Sub-commands: not yet written."""
+
+
+def register(sub, bench_sub) -> None:
+    """Adds nothing yet."""
