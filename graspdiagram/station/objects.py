@@ -6,7 +6,6 @@ and a reference grasp). A user's own object is any .sdf/.urdf path; it has no re
 unless an object.yaml sits beside it.
 """
 
-from __future__ import annotations
 
 import dataclasses
 import math
@@ -38,6 +37,8 @@ class ObjectCard:
     mass: float = 0.0
     look_alike: str = "none"
     tags: list[str] = dataclasses.field(default_factory=list)
+    footprint_radius: float = 0.06  # m, circle about O holding the outline (placement)
+    height: float = 0.1  # m
     reference_grasp: ReferenceGraspCard | None = None
 
 

@@ -4,6 +4,9 @@ description: banana-like curved fruit
 mass: 0.12
 look_alike: none
 tags: [lying, fruit]
+# Footprint: radius (m) of a circle about O holding the object's outline; height (m).
+footprint_radius: 0.0861
+height: 0.032
 # Reference top-down grasp: pad centre in O (m), closing-axis yaw from +Y_O (rad), width (m).
 reference_grasp:
   xyz: [0, -0.02, 0.016]

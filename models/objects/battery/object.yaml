@@ -4,6 +4,9 @@ description: C-size battery
 mass: 0.065
 look_alike: none
 tags: [lying, cylindrical]
+# Footprint: radius (m) of a circle about O holding the object's outline; height (m).
+footprint_radius: 0.02984
+height: 0.0254
 # Reference top-down grasp: pad centre in O (m), closing-axis yaw from +Y_O (rad), width (m).
 reference_grasp:
   xyz: [0, 0, 0.0125]

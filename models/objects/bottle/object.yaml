@@ -4,6 +4,9 @@ description: small green plastic bottle
 mass: 0.12
 look_alike: none
 tags: [standing, kitchen]
+# Footprint: radius (m) of a circle about O holding the object's outline; height (m).
+footprint_radius: 0.03677
+height: 0.147
 # Reference top-down grasp: pad centre in O (m), closing-axis yaw from +Y_O (rad), width (m).
 reference_grasp:
   xyz: [0, 0, 0.075]

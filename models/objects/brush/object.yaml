@@ -4,6 +4,9 @@ description: scrubbing brush with a wooden handle
 mass: 0.07
 look_alike: none
 tags: [lying, tool]
+# Footprint: radius (m) of a circle about O holding the object's outline; height (m).
+footprint_radius: 0.1115
+height: 0.026
 # Reference top-down grasp: pad centre in O (m), closing-axis yaw from +Y_O (rad), width (m).
 reference_grasp:
   xyz: [-0.06, 0, 0.012]

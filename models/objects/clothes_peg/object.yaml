@@ -4,6 +4,9 @@ description: wooden clothes peg
 mass: 0.01
 look_alike: none
 tags: [lying]
+# Footprint: radius (m) of a circle about O holding the object's outline; height (m).
+footprint_radius: 0.03736
+height: 0.012
 # Reference top-down grasp: pad centre in O (m), closing-axis yaw from +Y_O (rad), width (m).
 reference_grasp:
   xyz: [-0.015, 0, 0.008]

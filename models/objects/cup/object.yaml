@@ -4,6 +4,9 @@ description: white paper cup
 mass: 0.03
 look_alike: none
 tags: [standing, kitchen]
+# Footprint: radius (m) of a circle about O holding the object's outline; height (m).
+footprint_radius: 0.04243
+height: 0.09
 # Reference top-down grasp: pad centre in O (m), closing-axis yaw from +Y_O (rad), width (m).
 reference_grasp:
   xyz: [0, 0, 0.06]

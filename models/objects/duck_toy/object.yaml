@@ -4,6 +4,9 @@ description: yellow rubber duck
 mass: 0.05
 look_alike: none
 tags: [toy]
+# Footprint: radius (m) of a circle about O holding the object's outline; height (m).
+footprint_radius: 0.05994
+height: 0.066
 # Reference top-down grasp: pad centre in O (m), closing-axis yaw from +Y_O (rad), width (m).
 reference_grasp:
   xyz: [-0.005, 0, 0.025]

@@ -4,6 +4,9 @@ description: felt-tip marker with a blue cap
 mass: 0.018
 look_alike: marker
 tags: [lying, cylindrical]
+# Footprint: radius (m) of a circle about O holding the object's outline; height (m).
+footprint_radius: 0.07075
+height: 0.0206
 # Reference top-down grasp: pad centre in O (m), closing-axis yaw from +Y_O (rad), width (m).
 reference_grasp:
   xyz: [-0.02, 0, 0.012]

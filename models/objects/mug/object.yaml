@@ -4,6 +4,9 @@ description: blue coffee mug with a handle
 mass: 0.25
 look_alike: none
 tags: [standing, kitchen]
+# Footprint: radius (m) of a circle about O holding the object's outline; height (m).
+footprint_radius: 0.068
+height: 0.085
 # Reference top-down grasp: pad centre in O (m), closing-axis yaw from +Y_O (rad), width (m).
 reference_grasp:
   xyz: [0, 0, 0.06]

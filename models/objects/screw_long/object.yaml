@@ -4,6 +4,9 @@ description: long hex-head bolt
 mass: 0.0295
 look_alike: screw
 tags: [lying, metal]
+# Footprint: radius (m) of a circle about O holding the object's outline; height (m).
+footprint_radius: 0.03991
+height: 0.021
 # Reference top-down grasp: pad centre in O (m), closing-axis yaw from +Y_O (rad), width (m).
 reference_grasp:
   xyz: [0.005, 0, 0.012]

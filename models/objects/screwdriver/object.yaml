@@ -4,6 +4,9 @@ description: flat screwdriver with a red handle
 mass: 0.06
 look_alike: none
 tags: [lying, tool]
+# Footprint: radius (m) of a circle about O holding the object's outline; height (m).
+footprint_radius: 0.09998
+height: 0.028
 # Reference top-down grasp: pad centre in O (m), closing-axis yaw from +Y_O (rad), width (m).
 reference_grasp:
   xyz: [-0.045, 0, 0.014]

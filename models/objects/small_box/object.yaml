@@ -4,6 +4,9 @@ description: small cardboard box
 mass: 0.06
 look_alike: none
 tags: [box]
+# Footprint: radius (m) of a circle about O holding the object's outline; height (m).
+footprint_radius: 0.0375
+height: 0.05
 # Reference top-down grasp: pad centre in O (m), closing-axis yaw from +Y_O (rad), width (m).
 reference_grasp:
   xyz: [0, 0, 0.03]

@@ -4,6 +4,9 @@ description: chunky plastic spoon
 mass: 0.03
 look_alike: none
 tags: [lying, cutlery]
+# Footprint: radius (m) of a circle about O holding the object's outline; height (m).
+footprint_radius: 0.1024
+height: 0.022
 # Reference top-down grasp: pad centre in O (m), closing-axis yaw from +Y_O (rad), width (m).
 reference_grasp:
   xyz: [-0.04, 0, 0.012]

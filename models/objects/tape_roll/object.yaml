@@ -4,6 +4,9 @@ description: roll of masking tape
 mass: 0.09
 look_alike: none
 tags: [standing, ring]
+# Footprint: radius (m) of a circle about O holding the object's outline; height (m).
+footprint_radius: 0.05707
+height: 0.045
 # Reference top-down grasp: pad centre in O (m), closing-axis yaw from +Y_O (rad), width (m).
 reference_grasp:
   xyz: [0, 0.032, 0.03]

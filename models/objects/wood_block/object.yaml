@@ -4,6 +4,9 @@ description: wooden toy block
 mass: 0.04
 look_alike: none
 tags: [box, toy]
+# Footprint: radius (m) of a circle about O holding the object's outline; height (m).
+footprint_radius: 0.02828
+height: 0.04
 # Reference top-down grasp: pad centre in O (m), closing-axis yaw from +Y_O (rad), width (m).
 reference_grasp:
   xyz: [0, 0, 0.025]
