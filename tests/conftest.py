@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+import graspdiagram  # noqa: F401  (first: keeps triton out of the render processes, see its __init__)
+
 _TMP = Path(tempfile.mkdtemp(prefix="graspdiagram-tests-"))
 for var in ("XDG_CACHE_HOME", "XDG_CONFIG_HOME", "XDG_DATA_HOME", "MPLCONFIGDIR"):
     os.environ[var] = str(_TMP / var.lower())

@@ -1,0 +1,217 @@
+"""The single-demo grasp controller (De Coninck et al., Sec. III-C) as a LeafSystem.
+
+SERVO: a Cartesian velocity in the camera's image plane, from the image centre toward the
+network's quality peak, magnitude proportional to the distance; a turn about the optical axis
+from θ = ½ atan2(sin 2θ, cos 2θ). When both stay below their thresholds, REPLAY moves by the
+demonstrated hover -> grasp displacement, CLOSE closes the gripper, LIFT raises the object.
+A timeout or a lost object (no quality above threshold for a while) ends the attempt in
+FAILED with a reason; the arm then holds still rather than chasing anything.
+
+Each attempt starts when the `attempt` input changes to a new number, from wherever the arm is.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem
+
+from graspdiagram.perception.grasp_net_system import GraspActivation
+from graspdiagram.station import ports
+from graspdiagram.station.ports import EeCommandMode
+
+
+class Phase(enum.Enum):
+    IDLE = "idle"
+    SERVO = "servo"
+    REPLAY = "replay"
+    CLOSE = "close"
+    LIFT = "lift"
+    DONE = "done"
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class ServoConfig:
+    period: float = 0.05
+    gain_px: float = 0.0004  # m/s per pixel of peak offset
+    max_speed: float = 0.06  # m/s in the image plane
+    gain_angle: float = 1.2  # rad/s per rad of θ
+    max_angular_speed: float = 0.6  # rad/s
+    center_tolerance_px: float = 6.0  # converged: peak this close to the image centre ...
+    angle_tolerance: float = np.radians(3.0)  # ... and θ this small ...
+    settle_frames: int = 3  # ... for this many consecutive new frames
+    quality_threshold: float = 0.5  # below: no object seen
+    lost_after: float = 1.5  # s without an object -> FAILED("lost object")
+    servo_timeout: float = 15.0  # s
+    replay_timeout: float = 6.0  # s
+    close_time: float = 1.2  # s
+    lift_height: float = 0.10  # m
+    lift_time: float = 2.0  # s (reach plus a short hold)
+    position_tolerance: float = 0.003  # m, "reached" for pose moves
+
+
+@dataclass(frozen=True)
+class DemoMotion:
+    """What the demonstration taught the controller beyond the image."""
+
+    X_HoverGrasp: np.ndarray  # (4, 4) grasp pose G_grasp in the hover pose G_hover
+    grasp_width: float  # commanded width when closing (m)
+    grasp_force: float  # N
+    open_width: float  # m, while approaching
+
+
+@dataclass
+class ServoStatus:
+    phase: Phase = Phase.IDLE
+    reason: str = ""
+    attempt: int = -1
+    phase_start: float = 0.0
+    attempt_start: float = 0.0
+    settled: int = 0
+    last_frame_time: float = -1.0
+    last_seen: float = 0.0
+    target: RigidTransform | None = None  # pose command in REPLAY / LIFT
+    converged_at: float | None = None
+    X_WG_converged: RigidTransform | None = None
+    history: list = field(default_factory=list)  # (time, phase) transitions
+
+
+class SingleDemoServo(LeafSystem):
+    """Inputs: activation, ee_pose, camera_pose, attempt (int).
+    Outputs: ee_twist_command, ee_pose_command, ee_command_mode, gripper_command, status."""
+
+    def __init__(self, demo: DemoMotion, image_size: tuple[int, int], config: ServoConfig = ServoConfig()):
+        super().__init__()
+        self._demo = demo
+        self._config = config
+        width, height = image_size
+        self._center = np.array([(width - 1) / 2.0, (height - 1) / 2.0])
+        self._activation = self.DeclareAbstractInputPort("activation", AbstractValue.Make(GraspActivation()))
+        self._ee_pose = self.DeclareAbstractInputPort(ports.EE_POSE, AbstractValue.Make(RigidTransform()))
+        self._camera_pose = self.DeclareAbstractInputPort(ports.CAMERA_POSE, AbstractValue.Make(RigidTransform()))
+        self._attempt = self.DeclareAbstractInputPort("attempt", AbstractValue.Make(-1))
+        self._status = self.DeclareAbstractState(AbstractValue.Make(ServoStatus()))
+        self._twist = self.DeclareDiscreteState(6)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(config.period, 0.0, self._update)
+        self.DeclareVectorOutputPort(ports.EE_TWIST_COMMAND, 6, self._calc_twist)
+        self.DeclareAbstractOutputPort(
+            ports.EE_POSE_COMMAND, lambda: AbstractValue.Make(RigidTransform()), self._calc_pose
+        )
+        self.DeclareAbstractOutputPort(
+            ports.EE_COMMAND_MODE, lambda: AbstractValue.Make(EeCommandMode.HOLD), self._calc_mode
+        )
+        self.DeclareVectorOutputPort(ports.GRIPPER_COMMAND, 2, self._calc_gripper)
+        self.DeclareStateOutputPort("status", self._status)
+
+    # -- the state machine ---------------------------------------------------------------
+    def _update(self, context, state):
+        cfg, t = self._config, context.get_time()
+        status: ServoStatus = replace(context.get_abstract_state(int(self._status)).get_value())
+        twist = np.zeros(6)
+        attempt = int(self._attempt.Eval(context)) if self._attempt.HasValue(context) else -1
+        X_WG = self._ee_pose.Eval(context)
+
+        def go(phase: Phase, reason: str = ""):
+            status.phase, status.reason, status.phase_start = phase, reason, t
+            status.history = status.history + [(t, phase.value)]
+
+        if attempt != status.attempt and attempt >= 0:
+            status = ServoStatus(attempt=attempt, attempt_start=t, last_seen=t)
+            go(Phase.SERVO)
+        elapsed = t - status.phase_start
+        if status.phase == Phase.SERVO:
+            twist = self._servo_step(context, status, t, go)
+        elif status.phase == Phase.REPLAY:
+            if self._reached(X_WG, status.target) or elapsed > cfg.replay_timeout:
+                go(Phase.CLOSE)
+        elif status.phase == Phase.CLOSE and elapsed >= cfg.close_time:
+            lifted = RigidTransform(X_WG.rotation(), X_WG.translation() + [0.0, 0.0, cfg.lift_height])
+            status.target = lifted
+            go(Phase.LIFT)
+        elif status.phase == Phase.LIFT and elapsed >= cfg.lift_time and self._reached(X_WG, status.target, 0.01):
+            go(Phase.DONE)
+        if status.phase in (Phase.FAILED, Phase.DONE, Phase.IDLE) or status.phase != Phase.SERVO:
+            twist = np.zeros(6)
+        state.get_mutable_abstract_state(int(self._status)).set_value(status)
+        state.get_mutable_discrete_state(int(self._twist)).set_value(twist)
+
+    def _servo_step(self, context, status: ServoStatus, t: float, go) -> np.ndarray:
+        cfg = self._config
+        activation: GraspActivation = self._activation.Eval(context)
+        if t - status.phase_start > cfg.servo_timeout:
+            go(Phase.FAILED, f"servo timeout after {cfg.servo_timeout:.0f} s")
+            return np.zeros(6)
+        seen = activation.valid and activation.peak_quality >= cfg.quality_threshold
+        if not seen:
+            if t - status.last_seen > cfg.lost_after:
+                go(Phase.FAILED, f"lost object: no grasp quality above {cfg.quality_threshold} for {cfg.lost_after:.1f} s")
+            return np.zeros(6)
+        status.last_seen = t
+        error_px = activation.peak_uv - self._center
+        new_frame = activation.frame_time != status.last_frame_time
+        status.last_frame_time = activation.frame_time
+        close = np.linalg.norm(error_px) < cfg.center_tolerance_px and abs(activation.angle) < cfg.angle_tolerance
+        if new_frame:
+            status.settled = status.settled + 1 if close else 0
+        if status.settled >= cfg.settle_frames:
+            X_WG = self._ee_pose.Eval(context)
+            status.X_WG_converged = RigidTransform(X_WG)  # Eval hands out the cache itself
+            status.converged_at = t
+            status.target = X_WG.multiply(RigidTransform(self._demo.X_HoverGrasp))
+            go(Phase.REPLAY)
+            return np.zeros(6)
+        return self._twist_toward(context, error_px, activation.angle)
+
+    def _twist_toward(self, context, error_px: np.ndarray, angle: float) -> np.ndarray:
+        """Spatial velocity of G (about G's origin, in W) that moves the camera in its image
+        plane toward the peak and turns it about its optical axis by -θ."""
+        cfg = self._config
+        X_WC = self._camera_pose.Eval(context)
+        X_WG = self._ee_pose.Eval(context)
+        R_WC = X_WC.rotation().matrix()
+        v_C = cfg.gain_px * np.array([error_px[0], error_px[1], 0.0])
+        speed = np.linalg.norm(v_C)
+        if speed > cfg.max_speed:
+            v_C *= cfg.max_speed / speed
+        w_z = float(np.clip(-cfg.gain_angle * angle, -cfg.max_angular_speed, cfg.max_angular_speed))
+        w_W = R_WC @ np.array([0.0, 0.0, w_z])
+        v_W = R_WC @ v_C
+        v_W[2] = 0.0  # stay at the hover height
+        # The camera's origin should move at v_W; G's origin then moves at v_W + w x (p_G - p_C).
+        v_G = v_W + np.cross(w_W, X_WG.translation() - X_WC.translation())
+        return np.concatenate([w_W, v_G])
+
+    def _reached(self, X_WG: RigidTransform, target: RigidTransform | None, tol: float | None = None) -> bool:
+        tol = self._config.position_tolerance if tol is None else tol
+        return target is not None and np.linalg.norm(X_WG.translation() - target.translation()) < tol
+
+    # -- outputs ---------------------------------------------------------------------------
+    def _status_value(self, context) -> ServoStatus:
+        return context.get_abstract_state(int(self._status)).get_value()
+
+    def _calc_twist(self, context, output):
+        output.SetFromVector(context.get_discrete_state(int(self._twist)).get_value())
+
+    def _calc_pose(self, context, output):
+        status = self._status_value(context)
+        output.set_value(status.target if status.target is not None else self._ee_pose.Eval(context))
+
+    def _calc_mode(self, context, output):
+        phase = self._status_value(context).phase
+        if phase == Phase.SERVO:
+            output.set_value(EeCommandMode.TWIST)
+        elif phase in (Phase.REPLAY, Phase.CLOSE, Phase.LIFT, Phase.DONE) and self._status_value(context).target is not None:
+            output.set_value(EeCommandMode.POSE)
+        else:
+            output.set_value(EeCommandMode.HOLD)
+
+    def _calc_gripper(self, context, output):
+        phase = self._status_value(context).phase
+        closing = phase in (Phase.CLOSE, Phase.LIFT, Phase.DONE)
+        width = self._demo.grasp_width if closing else self._demo.open_width
+        output.SetFromVector([width, self._demo.grasp_force])

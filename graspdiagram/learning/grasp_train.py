@@ -1,0 +1,157 @@
+"""Training the grasp network: MSE on (Q, cos 2θ, sin 2θ), Adam, batch 128 (Sec. IV-C).
+
+The angle terms count only for positive crops (a negative crop has no grasp angle). Training
+can run in a background thread (TrainingJob) so that a simulation or robot keeps going.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import torch
+
+from graspdiagram.learning.grasp_dataset import CropSet, photometric_jitter, to_tensor
+from graspdiagram.learning.grasp_net import GraspNet, GraspNetConfig
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    iterations: int = 2000  # the paper's count from scratch; half of it after a Reptile init
+    batch_size: int = 128
+    lr: float = 1e-3
+    seed: int = 0
+    eval_every: int = 100
+    threads: int = 2
+
+
+@dataclass
+class TrainResult:
+    history: list[dict] = field(default_factory=list)  # {"iteration", "loss", "val_accuracy"}
+    seconds: float = 0.0
+    iterations: int = 0
+
+    @property
+    def final_accuracy(self) -> float | None:
+        accs = [h["val_accuracy"] for h in self.history if h.get("val_accuracy") is not None]
+        return accs[-1] if accs else None
+
+
+def grasp_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """pred, target: (N, 3). MSE on Q for all crops, on the angle terms for positives."""
+    q_loss = torch.mean((pred[:, 0] - target[:, 0]) ** 2)
+    positive = target[:, 0] > 0.5
+    if positive.any():
+        angle_loss = torch.mean((pred[positive, 1:] - target[positive, 1:]) ** 2)
+    else:
+        angle_loss = pred.new_zeros(())
+    return q_loss + angle_loss
+
+
+@torch.inference_mode()
+def accuracy(net: GraspNet, crops: CropSet, batch_size: int = 512) -> float:
+    """Share of crops whose Q is on the right side of 0.5."""
+    net.eval()
+    correct = 0
+    for start in range(0, len(crops), batch_size):
+        q = net(to_tensor(crops.images[start:start + batch_size]))[:, 0, 0, 0].numpy()
+        correct += int(np.sum((q > 0.5) == (crops.quality[start:start + batch_size] > 0.5)))
+    return correct / max(len(crops), 1)
+
+
+def train_grasp_net(
+    train: CropSet,
+    val: CropSet | None = None,
+    config: TrainConfig = TrainConfig(),
+    net_config: GraspNetConfig = GraspNetConfig(),
+    init_state: dict | None = None,
+    on_progress: Callable[[int, int, float], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> tuple[GraspNet, TrainResult]:
+    """Trains a GraspNet on 128x128 crops; returns it and the loss/accuracy history."""
+    torch.set_num_threads(config.threads)
+    torch.manual_seed(config.seed)
+    generator = torch.Generator().manual_seed(config.seed)
+    rng = np.random.default_rng(config.seed)
+    net = GraspNet(net_config).to(memory_format=torch.channels_last)
+    if init_state is not None:
+        net.load_state_dict(init_state)
+    optimizer = torch.optim.Adam(net.parameters(), lr=config.lr)
+    targets = torch.from_numpy(train.targets())
+    result = TrainResult()
+    start = time.perf_counter()
+    running = 0.0
+    for it in range(1, config.iterations + 1):
+        if should_stop is not None and should_stop():
+            break
+        net.train()
+        index = rng.integers(0, len(train), config.batch_size)
+        x = photometric_jitter(to_tensor(train.images[index]), generator)
+        pred = net(x)[:, :, 0, 0]
+        loss = grasp_loss(pred, targets[torch.from_numpy(index)])
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        value = float(loss.detach())
+        running = 0.9 * running + 0.1 * value if it > 1 else value
+        if it % config.eval_every == 0 or it == config.iterations:
+            entry = {"iteration": it, "loss": running, "seconds": time.perf_counter() - start}
+            entry["val_accuracy"] = accuracy(net, val) if val is not None else None
+            result.history.append(entry)
+        if on_progress is not None:
+            on_progress(it, config.iterations, running)
+        result.iterations = it
+    result.seconds = time.perf_counter() - start
+    net.eval()
+    return net, result
+
+
+class TrainingJob:
+    """Runs train_grasp_net in a background thread; poll `progress` and `done`.
+
+    torch releases the interpreter lock inside its kernels, so a simulation or a robot loop
+    in the main thread keeps running while the network trains.
+    """
+
+    def __init__(self, **train_kwargs):
+        self._kwargs = train_kwargs
+        self._stop = threading.Event()
+        self.progress = 0.0  # fraction of iterations done
+        self.loss: float | None = None
+        self.net: GraspNet | None = None
+        self.result: TrainResult | None = None
+        self.error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="grasp-net-training", daemon=True)
+
+    def start(self) -> "TrainingJob":
+        self._thread.start()
+        return self
+
+    def _on_progress(self, it: int, total: int, loss: float) -> None:
+        self.progress, self.loss = it / total, loss
+
+    def _run(self) -> None:
+        try:
+            self.net, self.result = train_grasp_net(
+                on_progress=self._on_progress, should_stop=self._stop.is_set, **self._kwargs
+            )
+        except BaseException as err:  # surfaced to the caller through .error / wait()
+            self.error = err
+
+    @property
+    def done(self) -> bool:
+        return not self._thread.is_alive() and (self.net is not None or self.error is not None)
+
+    def cancel(self) -> None:
+        self._stop.set()
+
+    def wait(self, timeout: float | None = None) -> tuple[GraspNet, TrainResult]:
+        self._thread.join(timeout)
+        if self.error is not None:
+            raise self.error
+        if self.net is None:
+            raise TimeoutError("training has not finished")
+        return self.net, self.result

@@ -1,0 +1,98 @@
+"""GraspNetSystem: runs the single-demo grasp network on every camera frame.
+
+The forward pass happens in a periodic unrestricted update at the camera rate and its result
+(a GraspActivation) is held in state, so output evaluation is free and the simulation's
+cost of the network is one forward pass per frame.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.sensors import ImageRgba8U
+
+from graspdiagram.learning.grasp_net import GraspNet, angle_from_outputs, cell_centers, image_to_tensor
+from graspdiagram.station import ports
+
+
+@dataclass
+class GraspActivation:
+    """The network's view of one frame. `valid` is False before a model or a frame exists."""
+
+    valid: bool = False
+    peak_uv: np.ndarray | None = None  # sub-cell peak of Q, in pixels
+    peak_quality: float = 0.0
+    angle: float = 0.0  # θ at the peak: the object appears turned by θ (CCW as displayed)
+    quality_map: np.ndarray | None = None  # (H', W')
+    frame_time: float = -1.0  # simulation time of the frame
+    forward_ms: float = 0.0
+
+
+class ModelSlot:
+    """A thread-safe holder for the current network, so training can swap it in while the
+    diagram runs (None: no model yet)."""
+
+    def __init__(self, net: GraspNet | None = None):
+        self._lock = threading.Lock()
+        self._net = net
+
+    def set(self, net: GraspNet | None) -> None:
+        with self._lock:
+            self._net = net
+
+    def get(self) -> GraspNet | None:
+        with self._lock:
+            return self._net
+
+
+def analyse(net: GraspNet, rgb: np.ndarray) -> GraspActivation:
+    """Forward a full frame and find the quality peak with a 3x3 weighted centroid."""
+    start = time.perf_counter()
+    with torch.inference_mode():
+        out = net(image_to_tensor(rgb).contiguous(memory_format=torch.channels_last))[0].numpy()
+    ms = 1000.0 * (time.perf_counter() - start)
+    q, c, s = out
+    i, j = np.unravel_index(int(np.argmax(q)), q.shape)
+    i0, i1, j0, j1 = max(i - 1, 0), min(i + 2, q.shape[0]), max(j - 1, 0), min(j + 2, q.shape[1])
+    window = q[i0:i1, j0:j1]
+    u_cells, v_cells = cell_centers(*q.shape)
+    weights = window / max(window.sum(), 1e-9)
+    peak_u = float((weights.sum(axis=0) * u_cells[j0:j1]).sum())
+    peak_v = float((weights.sum(axis=1) * v_cells[i0:i1]).sum())
+    return GraspActivation(
+        valid=True,
+        peak_uv=np.array([peak_u, peak_v]),
+        peak_quality=float(q[i, j]),
+        angle=angle_from_outputs(float(c[i, j]), float(s[i, j])),
+        quality_map=q,
+        forward_ms=ms,
+    )
+
+
+class GraspNetSystem(LeafSystem):
+    """color_image -> activation (GraspActivation), updated every `period` seconds."""
+
+    def __init__(self, model: ModelSlot, period: float = 0.1, threads: int = 2):
+        super().__init__()
+        self._model = model
+        self._threads = threads
+        self._image = self.DeclareAbstractInputPort(ports.COLOR_IMAGE, AbstractValue.Make(ImageRgba8U()))
+        self._state = self.DeclareAbstractState(AbstractValue.Make(GraspActivation()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+        self.DeclareStateOutputPort("activation", self._state)
+
+    def _update(self, context, state):
+        net = self._model.get()
+        image = self._image.Eval(context)
+        if net is None or image.width() == 0:
+            return
+        torch.set_num_threads(self._threads)
+        activation = analyse(net, image.data[:, :, :3])
+        activation.frame_time = context.get_time()
+        state.get_mutable_abstract_state(int(self._state)).set_value(activation)
