@@ -1,5 +1,128 @@
-"""Sub-commands: not yet written."""
+"""`graspdiagram hear FILE` (or `--mic SECONDS`) and `graspdiagram bench voice`.
+
+hear: transcript, intent, object phrase and, against a store, the learned object it means.
+bench voice: espeak-ng commands across voices, speeds and noise -> accuracy table + latency.
+Heavy imports (faster_whisper, torch) happen inside the functions: `--help` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
 
 
 def register(sub, bench_sub) -> None:
-    """Adds nothing yet."""
+    hear = sub.add_parser("hear", help="recognise a spoken command (file or microphone)",
+                          description="Transcribe a spoken command and interpret it: intent "
+                                      "(learn | pick | unknown), object phrase, matched object.")
+    hear.add_argument("file", nargs="?", help="audio file (WAV, FLAC, OGG ...); leave out with --mic")
+    hear.add_argument("--mic", type=float, metavar="SECONDS", help="record this long from the microphone instead")
+    hear.add_argument("--json", action="store_true", help="print one JSON object")
+    hear.add_argument("--store", help="object store to match against (default: the default store, if it exists)")
+    hear.add_argument("--model", metavar="DIR", help="faster-whisper model folder (default: tiny.en)")
+    hear.add_argument("--threshold", type=float, default=0.6, help="cosine similarity to accept a match (0.6)")
+    hear.set_defaults(func=run_hear)
+
+    bench = bench_sub.add_parser("voice", help="spoken-command accuracy and latency (espeak-ng speech)")
+    bench.add_argument("--json", metavar="PATH", required=True, help="where to write the report")
+    bench.add_argument("--voices", nargs="+", default=["en-us", "en-gb+f3"], help="espeak-ng voices")
+    bench.add_argument("--speeds", nargs="+", type=int, default=[140, 190], help="words per minute")
+    bench.add_argument("--snr", nargs="+", default=["clean", "20", "10"],
+                       help="noise conditions: 'clean' or an SNR in dB (white noise)")
+    bench.add_argument("--per-condition", type=int, default=16, help="commands per voice x speed x noise")
+    bench.add_argument("--seed", type=int, default=0)
+    bench.add_argument("--model", metavar="DIR", help="faster-whisper model folder (default: tiny.en)")
+    bench.add_argument("--threshold", type=float, default=0.6)
+    bench.set_defaults(func=run_bench_voice)
+
+
+def _store_for(path: str | None):
+    """The store to match against: the given one, else the default one if it exists."""
+    from graspdiagram import paths
+    from graspdiagram.store import ObjectStore
+
+    if path is not None:
+        return ObjectStore(path)
+    default = paths.default_store_path()
+    return ObjectStore(default) if default.is_file() else None
+
+
+def run_hear(args: argparse.Namespace) -> int:
+    from graspdiagram.errors import AudioError
+    from graspdiagram.language import audio
+    from graspdiagram.language.asr import WhisperConfig, WhisperRecognizer
+    from graspdiagram.language.interpret import interpret_hypotheses
+    from graspdiagram.language.semantic import default_encoder
+
+    if (args.file is None) == (args.mic is None):
+        raise AudioError("give either an audio FILE or --mic SECONDS", "e.g. graspdiagram hear command.wav")
+    clip = audio.load_audio(args.file) if args.file else audio.record_microphone(args.mic)
+    recognizer = WhisperRecognizer(WhisperConfig(model_dir=args.model))
+    store = _store_for(args.store)
+    names, embeddings, encoder = [], None, None
+    if store is not None:
+        with store:
+            encoder = default_encoder()
+            names, embeddings = store.name_embeddings()
+    transcript = recognizer.transcribe(clip, hotwords=names)
+    import numpy as np
+
+    result = interpret_hypotheses([transcript.text, *transcript.alternatives], names,
+                                  embeddings if embeddings is not None else np.zeros((0, 0), np.float32),
+                                  threshold=args.threshold, encoder=encoder)
+    report = {
+        **result.as_dict(), "heard": transcript.text, "alternatives": list(transcript.alternatives),
+        "recognizer": recognizer.name, "recognition_s": round(transcript.seconds, 3),
+        "clip_s": round(clip.seconds, 3), "store": None if store is None else str(store.path),
+    }
+    report.pop("sequence", None)
+    if args.json:
+        print(json.dumps(report, indent=1))
+        return 0
+    print(f"heard:      {transcript.text!r}  ({transcript.seconds:.2f} s for {clip.seconds:.1f} s of audio)")
+    if result.text != transcript.text:
+        print(f"understood: {result.text!r}  (a near-equal hypothesis)")
+    print(f"intent:     {result.intent}")
+    print(f"object:     {result.object or '-'}")
+    if store is None:
+        print("match:      - (no store; pass --store PATH)")
+    elif result.match:
+        print(f"match:      {result.match} (similarity {result.similarity:.2f})")
+    else:
+        print("match:      -")
+    if result.message:
+        print(f"note:       {result.message}")
+    return 0
+
+
+def _snr(value: str) -> float | None:
+    return None if value.lower() in ("clean", "none") else float(value)
+
+
+def run_bench_voice(args: argparse.Namespace) -> int:
+    from graspdiagram.bench.voice import VoiceBenchConfig, espeak_path, format_table, run_voice_bench
+    from graspdiagram.errors import AudioError
+
+    if espeak_path() is None:
+        raise AudioError("espeak-ng is not installed; the voice benchmark synthesises its commands with it",
+                         "apt-get install espeak-ng (make system-deps)")
+    config = VoiceBenchConfig(voices=tuple(args.voices), speeds_wpm=tuple(args.speeds),
+                              snr_db=tuple(_snr(s) for s in args.snr),
+                              commands_per_condition=args.per_condition, seed=args.seed,
+                              model_dir=args.model, threshold=args.threshold)
+    report = run_voice_bench(config, progress=sys.stderr.isatty())
+    report["load_average"] = os.getloadavg()
+    report["cpu_count"] = os.cpu_count()
+    print(format_table(report))
+    out = Path(args.json)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", dir=out.parent)
+    with os.fdopen(fd, "w") as f:
+        json.dump(report, f, indent=1)
+    os.replace(tmp, out)
+    print(f"report written to {out}")
+    return 0

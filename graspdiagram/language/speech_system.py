@@ -1,0 +1,105 @@
+"""Drake systems of the voice front end: audio clip -> transcript -> command.
+
+    audio (AudioClip) ─► SpeechRecognizer ─► transcript (Transcript) ─► CommandInterpreter ─► command (Interpretation)
+                              ▲ hotwords (list[str]) ◄──────────────────────── known_names ┘
+
+Both systems work in periodic (and forced) unrestricted updates (recognition takes ~0.5 s of CPU): when
+the input carries a new sequence number, the update does the work and holds the result in
+abstract state; the output ports only copy that state (no direct feedthrough, so the
+hotwords loop above is legal). A clip that holds no speech becomes a transcript with an
+`error`, and then a command with intent "unknown": the diagram never throws on bad audio.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Callable, Sequence
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from graspdiagram.errors import GraspDiagramError
+from graspdiagram.language import semantic
+from graspdiagram.language.asr import Recognizer, Transcript
+from graspdiagram.language.audio import AudioClip, check_speech
+from graspdiagram.language.interpret import Interpretation, interpret
+
+NamesSource = Callable[[], tuple[list[str], np.ndarray]]
+
+
+class SpeechRecognizer(LeafSystem):
+    """Input `audio` (AudioClip), optional input `hotwords` (list[str]); output `transcript`."""
+
+    def __init__(self, recognizer: Recognizer, period_s: float = 0.05):
+        super().__init__()
+        self._recognizer = recognizer
+        self._audio = self.DeclareAbstractInputPort("audio", AbstractValue.Make(AudioClip()))
+        self._hotwords = self.DeclareAbstractInputPort("hotwords", AbstractValue.Make(list()))
+        self._state = self.DeclareAbstractState(AbstractValue.Make(Transcript()))
+        self.DeclareAbstractOutputPort(
+            "transcript", lambda: AbstractValue.Make(Transcript()), self._copy_state,
+            prerequisites_of_calc={self.abstract_state_ticket(self._state)})
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._update)
+        self.DeclareForcedUnrestrictedUpdateEvent(self._update)  # ExecuteForcedEvents: tests, scripts
+
+    def _copy_state(self, context, output) -> None:
+        output.set_value(context.get_abstract_state(self._state).get_value())
+
+    def _update(self, context, state) -> None:
+        clip: AudioClip = self._audio.Eval(context)
+        held: Transcript = context.get_abstract_state(self._state).get_value()
+        if len(clip.samples) == 0 or clip.sequence == held.sequence:
+            return
+        hotwords: Sequence[str] = self._hotwords.Eval(context) if self._hotwords.HasValue(context) else []
+        try:
+            check_speech(np.asarray(clip.samples), clip.rate, clip.source or "audio clip")
+            transcript = self._recognizer.transcribe(clip, hotwords=list(hotwords))
+        except GraspDiagramError as err:
+            transcript = Transcript(text="", no_speech_prob=1.0, error=err.problem)
+        state.get_mutable_abstract_state(self._state).set_value(replace(transcript, sequence=clip.sequence))
+
+
+class CommandInterpreter(LeafSystem):
+    """Input `transcript`; outputs `command` (Interpretation) and `known_names` (list[str]).
+
+    `names_source` returns (names, embeddings) of the known objects, e.g. the bound method
+    ObjectStore.name_embeddings; it is read again for every new transcript, so an object
+    learned meanwhile is known at once.
+    """
+
+    def __init__(self, names_source: NamesSource, encoder: semantic.SentenceEncoder | None = None,
+                 threshold: float = semantic.DEFAULT_THRESHOLD, period_s: float = 0.05):
+        super().__init__()
+        self._names_source = names_source
+        self._encoder = encoder
+        self._threshold = threshold
+        self._transcript = self.DeclareAbstractInputPort("transcript", AbstractValue.Make(Transcript()))
+        self._command = self.DeclareAbstractState(AbstractValue.Make(Interpretation()))
+        self._names = self.DeclareAbstractState(AbstractValue.Make(list(names_source()[0])))
+        self.DeclareAbstractOutputPort(
+            "command", lambda: AbstractValue.Make(Interpretation()),
+            lambda context, out: out.set_value(context.get_abstract_state(self._command).get_value()),
+            prerequisites_of_calc={self.abstract_state_ticket(self._command)})
+        self.DeclareAbstractOutputPort(
+            "known_names", lambda: AbstractValue.Make(list()),
+            lambda context, out: out.set_value(list(context.get_abstract_state(self._names).get_value())),
+            prerequisites_of_calc={self.abstract_state_ticket(self._names)})
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._update)
+        self.DeclareForcedUnrestrictedUpdateEvent(self._update)  # ExecuteForcedEvents: tests, scripts
+
+    def _update(self, context, state) -> None:
+        transcript: Transcript = self._transcript.Eval(context)
+        held: Interpretation = context.get_abstract_state(self._command).get_value()
+        if transcript.sequence < 0 or transcript.sequence == held.sequence:
+            return
+        names, embeddings = self._names_source()
+        if transcript.error:
+            result = Interpretation(text="", message=transcript.error)
+        else:
+            result = interpret(transcript.text, names, embeddings, threshold=self._threshold,
+                               encoder=self._encoder)
+        state.get_mutable_abstract_state(self._command).set_value(replace(result, sequence=transcript.sequence))
+        state.get_mutable_abstract_state(self._names).set_value(list(names))

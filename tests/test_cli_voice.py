@@ -1,0 +1,141 @@
+"""`graspdiagram hear` and `graspdiagram objects ...` through the real CLI entry point."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from graspdiagram.bench.voice import espeak_path
+from graspdiagram.cli import main
+from graspdiagram.store import Demonstration, LearnedObject, ObjectStore
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def encoder():
+    from graspdiagram.language.semantic import default_encoder
+
+    return default_encoder()
+
+
+@pytest.fixture
+def store_path(tmp_path, encoder) -> Path:
+    path = tmp_path / "objects.db"
+    with ObjectStore(path) as store:
+        for i, name in enumerate(("screwdriver", "toy", "spoon")):
+            store.add_object(LearnedObject(
+                name=name, name_embedding=encoder.encode_one(name),
+                image_rgb=np.full((6, 8, 3), 40 * i, np.uint8), mask=np.eye(6, 8, dtype=bool),
+                principal_axis=0.1 * i, learned_at=1.7e9 + i, embedding_model=encoder.model_id))
+        store.add_demonstration(Demonstration(
+            object_name="toy", arm="panda", X_WHover=np.eye(4), X_WGrasp=np.eye(4), gripper_width=0.03,
+            gripper_force=20.0, hover_rgb=np.zeros((4, 4, 3), np.uint8)))
+    return path
+
+
+def test_help_is_fast_and_lists_the_commands():
+    out = subprocess.run([sys.executable, "-m", "graspdiagram.cli", "--help"], capture_output=True, text=True,
+                         cwd=REPO, timeout=60)
+    assert out.returncode == 0 and "hear" in out.stdout and "objects" in out.stdout
+    probe = ("import sys, graspdiagram.cli as c; c.build_parser(); "
+             "print(sorted(m for m in ('faster_whisper', 'torch', 'sentence_transformers', 'pydrake') if m in sys.modules))")
+    loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert loaded.stdout.strip() == "[]", loaded.stderr
+
+
+@pytest.mark.skipif(espeak_path() is None, reason="espeak-ng is not installed (apt-get install espeak-ng)")
+def test_hear_json_against_a_store(tmp_path, store_path, capsys):
+    wav = tmp_path / "command.wav"
+    subprocess.run([espeak_path(), "-v", "en-us", "-s", "160", "-w", str(wav),
+                    "please robot, pick up the screwdriver"], check=True)
+    assert main(["hear", str(wav), "--json", "--store", str(store_path)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert {"text", "intent", "object", "match", "similarity"} <= set(report)
+    assert (report["intent"], report["object"], report["match"]) == ("pick", "screwdriver", "screwdriver")
+    assert report["similarity"] > 0.9 and report["ok"] is True
+
+    assert main(["hear", str(wav), "--store", str(store_path)]) == 0  # the human-readable form
+    text = capsys.readouterr().out
+    assert "intent:     pick" in text and "match:      screwdriver (similarity" in text
+
+    unknown = tmp_path / "unknown.wav"
+    subprocess.run([espeak_path(), "-v", "en-us", "-s", "160", "-w", str(unknown),
+                    "could you pick up the laptop?"], check=True)
+    assert main(["hear", str(unknown), "--json", "--store", str(store_path)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["intent"] == "pick" and report["match"] is None and report["ok"] is False
+    assert "known objects: screwdriver, toy, spoon" in report["message"]
+
+
+def test_hear_bad_audio_is_a_clear_error(tmp_path, capsys):
+    bad = tmp_path / "bad.wav"
+    bad.write_text("not audio")
+    assert main(["hear", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "not an audio file" in err and "fix:" in err
+    assert main(["hear"]) == 2
+    assert "either an audio FILE or --mic" in capsys.readouterr().err
+    assert main(["hear", str(tmp_path / "x.wav"), "--model", str(tmp_path)]) == 2
+
+
+def test_objects_list_show(store_path, tmp_path, capsys):
+    assert main(["objects", "list", "--store", str(store_path)]) == 0
+    out = capsys.readouterr().out
+    assert "3 object(s)" in out and "screwdriver" in out and "demos 1" in out
+    assert main(["objects", "list", "--json", "--store", str(store_path)]) == 0
+    listing = json.loads(capsys.readouterr().out)
+    assert [o["name"] for o in listing["objects"]] == ["screwdriver", "toy", "spoon"]
+    assert listing["objects"][1]["demonstrations"] == 1 and listing["objects"][0]["embedding_dim"] == 384
+
+    assert main(["objects", "show", "toy", "--json", "--store", str(store_path),
+                 "--save-images", str(tmp_path / "img")]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    assert shown["name"] == "toy" and shown["image_size"] == [6, 8] and shown["mask_pixels"] == 6
+    assert len(shown["demonstration_list"]) == 1 and shown["demonstration_list"][0]["arm"] == "panda"
+    assert all(Path(p).is_file() for p in shown["saved"])
+    assert main(["objects", "show", "ladle", "--store", str(store_path)]) == 2
+    assert "known objects: screwdriver, toy, spoon" in capsys.readouterr().err
+
+
+def test_objects_rename_forget_export_import(store_path, tmp_path, capsys, encoder):
+    s = str(store_path)
+    assert main(["objects", "rename", "toy", "plush toy", "--store", s]) == 0
+    assert "re-encoded" in capsys.readouterr().out
+    with ObjectStore(store_path) as store:
+        renamed = store.get_object("plush toy")
+        np.testing.assert_allclose(renamed.name_embedding, encoder.encode_one("plush toy"), atol=1e-5)
+        assert [d.object_name for d in store.list_demonstrations()] == ["plush toy"]
+
+    archive = tmp_path / "backup.zip"
+    assert main(["objects", "export", str(archive), "--store", s]) == 0
+    assert zipfile.is_zipfile(archive)
+    assert main(["objects", "forget", "plush toy", "--store", s]) == 0
+    assert "1 demonstration(s)" in capsys.readouterr().out
+    assert main(["objects", "forget", "plush toy", "--store", s]) == 2
+
+    assert main(["objects", "import", str(archive), "--store", s]) == 2  # screwdriver, spoon exist
+    assert "nothing was imported" in capsys.readouterr().err
+    assert main(["objects", "import", str(archive), "--replace", "--store", s]) == 0
+    with ObjectStore(store_path) as store:
+        assert sorted(store.object_names()) == ["plush toy", "screwdriver", "spoon"]
+        assert len(store.list_demonstrations("plush toy")) == 1
+
+    fresh = tmp_path / "fresh.db"
+    assert main(["objects", "import", str(archive), "--store", str(fresh)]) == 0
+    assert "imported 3 object(s)" in capsys.readouterr().out
+
+
+def test_objects_on_a_foreign_file_is_a_clear_error(tmp_path, capsys):
+    foreign = tmp_path / "photos.db"
+    foreign.write_bytes(b"JFIF" * 100)
+    assert main(["objects", "list", "--store", str(foreign)]) == 2
+    err = capsys.readouterr().err
+    assert str(foreign) in err and "not an SQLite database" in err
+    assert foreign.read_bytes() == b"JFIF" * 100
