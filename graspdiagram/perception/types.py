@@ -85,6 +85,9 @@ class HandLandmarks:
     handedness: str  # "Left" or "Right"
     score: float
     points_C: np.ndarray | None = None  # (21, 3) metres in the camera frame, from depth
+    # (21, 3) metres, the hand's own shape (MediaPipe "world landmarks": camera-aligned axes,
+    # origin near the hand's centre); None where the tracker has no such estimate
+    hand_shape: np.ndarray | None = None
 
 
 @dataclass

@@ -1,0 +1,1 @@
+"""Hand landmarks: MediaPipe on real images, the simulated hand in sim, one output type."""

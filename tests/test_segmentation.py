@@ -1,0 +1,174 @@
+"""The default tabletop segmenter on rendered scenes, its point prompts, SAM's fallback, the
+LeafSystem and the `segment` command."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from graspdiagram.cli import main
+from graspdiagram.errors import ModelFileError
+from graspdiagram.perception.segmentation.sam import NO_CHECKPOINT_MESSAGE, SamSegmenter, make_segmenter
+from graspdiagram.perception.segmentation.sim_scenes import (
+    best_iou_per_object,
+    mask_iou,
+    render_scene,
+    touching_scene,
+)
+from graspdiagram.perception.segmentation.tabletop import TabletopSegmenter
+
+PAIRS = [("mug", "small_box"), ("banana", "spoon")]
+
+
+@pytest.fixture(scope="module", params=PAIRS, ids=["-".join(p) for p in PAIRS])
+def touching(request):
+    return render_scene(touching_scene(request.param, seed=0))
+
+
+@pytest.fixture(scope="module")
+def segmenter():
+    return TabletopSegmenter()
+
+
+def test_two_touching_objects_come_apart(touching, segmenter):
+    gt = touching.object_masks(1)
+    assert len(gt) == 2
+    # they really touch: one piece above the table in depth
+    a, b = (np.asarray(m, np.uint8) for m in gt.values())
+    import cv2
+
+    assert (cv2.dilate(a, np.ones((3, 3), np.uint8)) & b).any()
+    segments = segmenter.segment(touching.color, touching.depth, touching.intrinsics)
+    ious = best_iou_per_object(gt, [s.mask for s in segments])
+    assert min(ious.values()) >= 0.9, ious
+    # and by different segments
+    best = [max(range(len(segments)), key=lambda i: mask_iou(m, segments[i].mask)) for m in gt.values()]
+    assert best[0] != best[1]
+
+
+def test_segments_carry_crop_centroid_and_axis(touching, segmenter):
+    seg = segmenter.segment(touching.color, touching.depth, touching.intrinsics)[0]
+    u0, v0, u1, v1 = seg.bbox
+    assert seg.crop_rgb.shape == (v1 - v0, u1 - u0, 3) and seg.crop_mask.shape == (v1 - v0, u1 - u0)
+    assert (seg.crop_rgb[~seg.crop_mask] == 0).all()
+    assert seg.mask[v0:v1, u0:u1].sum() == seg.mask.sum() == seg.crop_mask.sum()
+    assert -np.pi / 2 <= seg.principal_axis < np.pi / 2
+    # the 3D centroid projects near the pixel centroid, and lies in front of the camera
+    assert seg.centroid_C is not None and seg.centroid_C[2] > 0
+    assert np.linalg.norm(touching.intrinsics.project(seg.centroid_C) - seg.centroid_px) < 15
+    assert abs(np.linalg.norm(seg.axis_C) - 1) < 1e-6
+
+
+def test_principal_axis_of_a_bar():
+    from graspdiagram.perception.segmentation.base import principal_axis_px
+
+    mask = np.zeros((100, 100), bool)
+    for t in np.linspace(-30, 30, 400):  # a bar at +30 degrees from +u toward +v
+        u, v = 50 + t * np.cos(np.radians(30)), 50 + t * np.sin(np.radians(30))
+        mask[int(v) - 2 : int(v) + 2, int(u) - 2 : int(u) + 2] = True
+    _, angle = principal_axis_px(mask)
+    assert abs(np.degrees(angle) - 30) < 2
+
+
+def test_point_prompt_picks_the_object_under_it(touching, segmenter):
+    for name, gt in touching.object_masks(1).items():
+        v, u = np.nonzero(gt)
+        k = np.argmin((u - u.mean()) ** 2 + (v - v.mean()) ** 2)  # a pixel on the object
+        (seg,) = segmenter.segment(touching.color, touching.depth, touching.intrinsics,
+                                   points=[(u[k], v[k])])
+        assert mask_iou(seg.mask, gt) >= 0.9, name
+    # a prompt on the bare table far from both selects nothing
+    corner = [(2, touching.color.shape[0] - 3)]
+    assert segmenter.segment(touching.color, touching.depth, touching.intrinsics, points=corner) == []
+
+
+def test_excluded_pixels_never_join_a_segment(touching, segmenter):
+    gt = list(touching.object_masks(1).values())[0]
+    segments = segmenter.segment(touching.color, touching.depth, touching.intrinsics, exclude_mask=gt)
+    assert all(not (s.mask & gt).any() for s in segments)
+
+
+def test_no_depth_still_finds_objects_apart_from_each_other(segmenter):
+    from graspdiagram.perception.segmentation.sim_scenes import ClutterConfig, generate_clutter_scene
+
+    cfg = ClutterConfig(min_objects=3, max_objects=3, touch_probability=0.0, stack_probability=0.0,
+                        randomize_table_colour=False)
+    scene = render_scene(generate_clutter_scene(5, ["small_box", "cup", "tape_roll"], cfg))
+    segments = segmenter.segment(scene.color)
+    ious = best_iou_per_object(scene.object_masks(150), [s.mask for s in segments])
+    assert len(ious) == 3 and np.median(list(ious.values())) >= 0.6, ious
+
+
+def test_segmenter_system_holds_segments_in_state(touching, segmenter):
+    from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
+
+    from graspdiagram.perception.segmentation.system import SegmenterSystem
+
+    h, w = touching.depth.shape
+    system = SegmenterSystem(segmenter, touching.intrinsics, period=0.1)
+    context = system.CreateDefaultContext()
+    color = ImageRgba8U(w, h)
+    color.mutable_data[:, :, :3] = touching.color
+    depth = ImageDepth32F(w, h)
+    depth.mutable_data[:, :, 0] = touching.depth
+    system.GetInputPort("color_image").FixValue(context, color)
+    system.GetInputPort("depth_image").FixValue(context, depth)
+    assert system.GetOutputPort("segments").Eval(context) == []
+    system.ExecuteInitializationEvents(context)
+    out = system.GetOutputPort("segments").Eval(context)
+    direct = segmenter.segment(touching.color, touching.depth, touching.intrinsics)
+    assert len(out) == len(direct) >= 2
+    assert all((a.mask == b.mask).all() for a, b in zip(out, direct))
+    # with a prompt, one segment
+    gt = list(touching.object_masks(1).values())[0]
+    v, u = np.nonzero(gt)
+    system.GetInputPort("prompt_points").FixValue(context, np.array([[u.mean(), v.mean()]]))
+    system.ExecuteInitializationEvents(context)
+    assert len(system.GetOutputPort("segments").Eval(context)) == 1
+
+
+def test_sam_without_checkpoint_falls_back_with_a_message():
+    notes = []
+    seg = make_segmenter("sam", None, warn=notes.append)
+    assert isinstance(seg, TabletopSegmenter)
+    assert notes == [NO_CHECKPOINT_MESSAGE] and "checkpoint" in notes[0]
+
+
+def test_sam_rejects_missing_and_foreign_checkpoints(tmp_path):
+    with pytest.raises(ModelFileError, match="does not exist"):
+        SamSegmenter(tmp_path / "nope.pth")
+    import torch
+
+    bogus = tmp_path / "bogus.pth"
+    torch.save({"some.weight": torch.zeros(3)}, bogus)
+    with pytest.raises(ModelFileError, match="not a Segment Anything model"):
+        SamSegmenter(bogus)
+
+
+def test_segment_command_writes_masks(touching, tmp_path, capsys):
+    import cv2
+
+    img, dep = tmp_path / "scene.png", tmp_path / "depth.npy"
+    cv2.imwrite(str(img), touching.color[:, :, ::-1])
+    np.save(dep, touching.depth)
+    K = touching.intrinsics
+    intr = f"{K.fx},{K.fy},{K.cx},{K.cy}"
+    out = tmp_path / "labels.png"
+    assert main(["segment", str(img), "--depth", str(dep), "--intrinsics", intr, "--out", str(out),
+                 "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["segments"]
+    labels = cv2.imread(str(out), cv2.IMREAD_UNCHANGED)
+    assert labels.max() == len(rows) >= 2
+    gt = list(touching.object_masks(1).values())[0]
+    v, u = np.nonzero(gt)
+    one = tmp_path / "one.png"
+    assert main(["segment", str(img), "--depth", str(dep), "--intrinsics", intr,
+                 "--point", f"{u.mean():.0f},{v.mean():.0f}", "--out", str(one)]) == 0
+    mask = cv2.imread(str(one), cv2.IMREAD_UNCHANGED) > 0
+    assert mask_iou(mask, gt) >= 0.9
+    # depth without intrinsics: a clear error, nothing written
+    bad = tmp_path / "bad.png"
+    assert main(["segment", str(img), "--depth", str(dep), "--out", str(bad)]) == 2
+    assert "--intrinsics" in capsys.readouterr().err and not bad.exists()
