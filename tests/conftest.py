@@ -27,3 +27,18 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip(f"shared test data not found at {SHARED_DATA} (set GRASPDIAGRAM_SHARED_DATA)")
     return SHARED_DATA
+
+
+@pytest.fixture(scope="session")
+def trained_bar():
+    """A grasp network trained briefly on a synthetic bar (shared by the single-demo tests):
+    (frame, net, TrainResult, validation crops)."""
+    from graspdiagram.learning.grasp_dataset import DatasetConfig, make_crop_set
+    from graspdiagram.learning.grasp_train import TrainConfig, train_grasp_net
+    from tests.grasp_fixtures import synthetic_frame
+
+    frame = synthetic_frame("bar")
+    train = make_crop_set(frame, config=DatasetConfig(positives=1024, negatives=1024), seed=0)
+    val = make_crop_set(frame, config=DatasetConfig(positives=384, negatives=384), seed=1)
+    net, result = train_grasp_net(train, val, TrainConfig(iterations=200, eval_every=50, seed=0))
+    return frame, net, result, val

@@ -42,8 +42,8 @@ class ServoConfig:
     max_speed: float = 0.06  # m/s in the image plane
     gain_angle: float = 1.2  # rad/s per rad of θ
     max_angular_speed: float = 0.6  # rad/s
-    center_tolerance_px: float = 6.0  # converged: peak this close to the image centre ...
-    angle_tolerance: float = np.radians(3.0)  # ... and θ this small ...
+    center_tolerance_px: float = 8.0  # converged: peak this close to the image centre ...
+    angle_tolerance: float = np.radians(4.0)  # ... and θ this small ...
     settle_frames: int = 3  # ... for this many consecutive new frames
     quality_threshold: float = 0.5  # below: no object seen
     lost_after: float = 1.5  # s without an object -> FAILED("lost object")
@@ -63,6 +63,11 @@ class DemoMotion:
     grasp_width: float  # commanded width when closing (m)
     grasp_force: float  # N
     open_width: float  # m, while approaching
+    # Where the trained network places the object in the demonstration's own hover frame (and
+    # the angle it reads there). The servo drives the peak to this point rather than to the
+    # image centre, which cancels the network's own bias (cells are 16 px apart). None: centre.
+    target_uv: tuple[float, float] | None = None
+    target_angle: float = 0.0
 
 
 @dataclass
@@ -90,7 +95,8 @@ class SingleDemoServo(LeafSystem):
         self._demo = demo
         self._config = config
         width, height = image_size
-        self._center = np.array([(width - 1) / 2.0, (height - 1) / 2.0])
+        center = ((width - 1) / 2.0, (height - 1) / 2.0)
+        self._target_uv = np.array(demo.target_uv if demo.target_uv is not None else center)
         self._activation = self.DeclareAbstractInputPort("activation", AbstractValue.Make(GraspActivation()))
         self._ee_pose = self.DeclareAbstractInputPort(ports.EE_POSE, AbstractValue.Make(RigidTransform()))
         self._camera_pose = self.DeclareAbstractInputPort(ports.CAMERA_POSE, AbstractValue.Make(RigidTransform()))
@@ -152,10 +158,11 @@ class SingleDemoServo(LeafSystem):
                 go(Phase.FAILED, f"lost object: no grasp quality above {cfg.quality_threshold} for {cfg.lost_after:.1f} s")
             return np.zeros(6)
         status.last_seen = t
-        error_px = activation.peak_uv - self._center
+        error_px = activation.peak_uv - self._target_uv
+        angle = activation.angle - self._demo.target_angle
         new_frame = activation.frame_time != status.last_frame_time
         status.last_frame_time = activation.frame_time
-        close = np.linalg.norm(error_px) < cfg.center_tolerance_px and abs(activation.angle) < cfg.angle_tolerance
+        close = np.linalg.norm(error_px) < cfg.center_tolerance_px and abs(angle) < cfg.angle_tolerance
         if new_frame:
             status.settled = status.settled + 1 if close else 0
         if status.settled >= cfg.settle_frames:
@@ -165,7 +172,7 @@ class SingleDemoServo(LeafSystem):
             status.target = X_WG.multiply(RigidTransform(self._demo.X_HoverGrasp))
             go(Phase.REPLAY)
             return np.zeros(6)
-        return self._twist_toward(context, error_px, activation.angle)
+        return self._twist_toward(context, error_px, angle)
 
     def _twist_toward(self, context, error_px: np.ndarray, angle: float) -> np.ndarray:
         """Spatial velocity of G (about G's origin, in W) that moves the camera in its image

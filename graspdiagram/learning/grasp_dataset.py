@@ -3,8 +3,8 @@
 Positives: 128x128 crops centred on the frame centre (where the demonstrator framed the
 object), each rotated by a random angle θ about that centre and labelled with it. Negatives:
 crops centred elsewhere in the frame, and anywhere in other demonstrations' frames. Random
-brightness and contrast are drawn afresh for every training batch (photometric_jitter), so the
-stored crops stay uint8 and a batch costs one gather.
+brightness and contrast are drawn afresh for every training batch (jittered_batch), so the
+stored crops stay uint8 and a batch costs one gather (jittered_batch).
 
 Rotation convention: a crop labelled θ shows the object turned by θ counter-clockwise as the
 image is displayed (u right, v down), i.e. by -θ about the camera's +Z axis. To line the
@@ -25,8 +25,8 @@ from graspdiagram.learning.grasp_net import CROP, OFFSET
 class DatasetConfig:
     positives: int = 2048
     negatives: int = 2048
-    jitter_px: float = 3.0  # positives' centre jitter (pixels)
-    negative_min_offset_px: float = 28.0  # negatives' centres at least this far from the centre
+    jitter_px: float = 2.0  # positives' centre jitter (pixels)
+    negative_min_offset_px: float = 20.0  # negatives' centres at least this far from the centre
     max_angle: float = np.pi / 2  # positives' rotations drawn from [-max_angle, max_angle)
     other_frame_share: float = 0.4  # share of negatives from other demonstrations' frames
 
@@ -36,6 +36,11 @@ class CropSet:
     images: np.ndarray  # (N, CROP, CROP, 3) uint8
     quality: np.ndarray  # (N,) 1 positive, 0 negative
     angle: np.ndarray  # (N,) rotation label (rad); 0 for negatives
+    means: np.ndarray | None = None  # (N,) mean intensity in [0, 1], for the jitter
+
+    def __post_init__(self):
+        if self.means is None:
+            self.means = self.images.reshape(len(self.images), -1).mean(axis=1, dtype=np.float32) / 255.0
 
     def __len__(self) -> int:
         return len(self.quality)
@@ -63,15 +68,18 @@ def to_tensor(images: np.ndarray):
     return torch.from_numpy(images).permute(0, 3, 1, 2).float().div_(255.0)
 
 
-def photometric_jitter(x, generator, brightness: float = 0.25, contrast: float = 0.3):
-    """Random per-image contrast (about the image mean) and brightness, clamped to [0, 1]."""
+def jittered_batch(crops: "CropSet", index: np.ndarray, generator, brightness: float = 0.25, contrast: float = 0.3):
+    """Crops `index` as a float batch with random per-crop contrast (about the crop's mean)
+    and brightness, clamped to [0, 1]: (x - m) g + m + b, written as one multiply-add on the
+    uint8 values, x g / 255 + (m (1 - g) + b), with the means computed once per crop set."""
     import torch
 
-    n = x.shape[0]
+    n = len(index)
     gain = 1.0 + (torch.rand(n, 1, 1, 1, generator=generator) * 2 - 1) * contrast
     bias = (torch.rand(n, 1, 1, 1, generator=generator) * 2 - 1) * brightness
-    mean = x.mean(dim=(1, 2, 3), keepdim=True)
-    return ((x - mean) * gain + mean + bias).clamp_(0.0, 1.0)
+    mean = torch.from_numpy(crops.means[index]).view(n, 1, 1, 1)
+    x = torch.from_numpy(crops.images[index]).permute(0, 3, 1, 2).float()
+    return torch.addcmul(mean * (1.0 - gain) + bias, x, gain / 255.0).clamp_(0.0, 1.0)
 
 
 def _random_far_center(shape, rng, min_offset: float, center: np.ndarray) -> np.ndarray:

@@ -14,7 +14,7 @@ from typing import Callable
 import numpy as np
 import torch
 
-from graspdiagram.learning.grasp_dataset import CropSet, photometric_jitter, to_tensor
+from graspdiagram.learning.grasp_dataset import CropSet, jittered_batch, to_tensor
 from graspdiagram.learning.grasp_net import GraspNet, GraspNetConfig
 
 
@@ -26,6 +26,9 @@ class TrainConfig:
     seed: int = 0
     eval_every: int = 100
     threads: int = 2
+    # bfloat16 convolutions (fp32 weights and loss) where the CPU has native bf16 (AVX512-BF16
+    # / AMX): ~15% faster here. "auto", "on" or "off".
+    bf16: str = "auto"
 
 
 @dataclass
@@ -38,6 +41,12 @@ class TrainResult:
     def final_accuracy(self) -> float | None:
         accs = [h["val_accuracy"] for h in self.history if h.get("val_accuracy") is not None]
         return accs[-1] if accs else None
+
+
+def use_bfloat16(setting: str) -> bool:
+    if setting == "auto":
+        return torch.backends.mkldnn.is_available() and torch.cpu._is_avx512_bf16_supported()
+    return setting == "on"
 
 
 def grasp_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
@@ -81,6 +90,7 @@ def train_grasp_net(
         net.load_state_dict(init_state)
     optimizer = torch.optim.Adam(net.parameters(), lr=config.lr)
     targets = torch.from_numpy(train.targets())
+    use_bf16 = use_bfloat16(config.bf16)
     result = TrainResult()
     start = time.perf_counter()
     running = 0.0
@@ -89,8 +99,9 @@ def train_grasp_net(
             break
         net.train()
         index = rng.integers(0, len(train), config.batch_size)
-        x = photometric_jitter(to_tensor(train.images[index]), generator)
-        pred = net(x)[:, :, 0, 0]
+        x = jittered_batch(train, index, generator)
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=use_bf16):
+            pred = net(x)[:, :, 0, 0].float()
         loss = grasp_loss(pred, targets[torch.from_numpy(index)])
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -110,20 +121,20 @@ def train_grasp_net(
 
 
 class TrainingJob:
-    """Runs train_grasp_net in a background thread; poll `progress` and `done`.
+    """Runs a training function in a background thread; poll `progress` and `done`.
 
-    torch releases the interpreter lock inside its kernels, so a simulation or a robot loop
-    in the main thread keeps running while the network trains.
+    `fn(**kwargs, on_progress=callback)` is e.g. train_grasp_net or a wrapper around it; the
+    callback receives (iteration, total, loss). torch releases the interpreter lock inside its
+    kernels, so a simulation or a robot loop in the main thread keeps running meanwhile.
     """
 
-    def __init__(self, **train_kwargs):
-        self._kwargs = train_kwargs
-        self._stop = threading.Event()
+    def __init__(self, fn: Callable, **kwargs):
+        self._fn, self._kwargs = fn, kwargs
         self.progress = 0.0  # fraction of iterations done
         self.loss: float | None = None
-        self.net: GraspNet | None = None
-        self.result: TrainResult | None = None
+        self.value = None  # what fn returned
         self.error: BaseException | None = None
+        self._finished = threading.Event()
         self._thread = threading.Thread(target=self._run, name="grasp-net-training", daemon=True)
 
     def start(self) -> "TrainingJob":
@@ -135,23 +146,19 @@ class TrainingJob:
 
     def _run(self) -> None:
         try:
-            self.net, self.result = train_grasp_net(
-                on_progress=self._on_progress, should_stop=self._stop.is_set, **self._kwargs
-            )
+            self.value = self._fn(on_progress=self._on_progress, **self._kwargs)
         except BaseException as err:  # surfaced to the caller through .error / wait()
             self.error = err
+        finally:
+            self._finished.set()
 
     @property
     def done(self) -> bool:
-        return not self._thread.is_alive() and (self.net is not None or self.error is not None)
+        return self._finished.is_set()
 
-    def cancel(self) -> None:
-        self._stop.set()
-
-    def wait(self, timeout: float | None = None) -> tuple[GraspNet, TrainResult]:
-        self._thread.join(timeout)
+    def wait(self, timeout: float | None = None):
+        if not self._finished.wait(timeout):
+            raise TimeoutError("training has not finished")
         if self.error is not None:
             raise self.error
-        if self.net is None:
-            raise TimeoutError("training has not finished")
-        return self.net, self.result
+        return self.value

@@ -13,20 +13,21 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from graspdiagram.learning.grasp_dataset import CropSet, photometric_jitter, to_tensor
+from graspdiagram.learning.grasp_dataset import CropSet, jittered_batch
 from graspdiagram.learning.grasp_net import GraspNet, GraspNetConfig
-from graspdiagram.learning.grasp_train import grasp_loss
+from graspdiagram.learning.grasp_train import grasp_loss, use_bfloat16
 
 
 @dataclass(frozen=True)
 class ReptileConfig:
-    meta_iterations: int = 150
-    inner_steps: int = 10
+    meta_iterations: int = 100
+    inner_steps: int = 8
     inner_lr: float = 1e-3
     batch_size: int = 128
     meta_step: float = 1.0  # annealed linearly to 0 over the meta-iterations
     seed: int = 0
     threads: int = 2
+    bf16: str = "auto"
 
 
 def reptile_init(
@@ -46,16 +47,18 @@ def reptile_init(
     if init_state is not None:
         meta.load_state_dict(init_state)
     learner = GraspNet(net_config).to(memory_format=torch.channels_last)
-    data = [(t.images, torch.from_numpy(t.targets())) for t in tasks]
+    data = [(t, torch.from_numpy(t.targets())) for t in tasks]
+    use_bf16 = use_bfloat16(config.bf16)
     for it in range(config.meta_iterations):
-        images, targets = data[rng.integers(len(data))]
+        task, targets = data[rng.integers(len(data))]
         learner.load_state_dict(meta.state_dict())
         optimizer = torch.optim.Adam(learner.parameters(), lr=config.inner_lr)
         learner.train()
         for _ in range(config.inner_steps):
-            index = rng.integers(0, len(images), config.batch_size)
-            x = photometric_jitter(to_tensor(images[index]), generator)
-            loss = grasp_loss(learner(x)[:, :, 0, 0], targets[torch.from_numpy(index)])
+            index = rng.integers(0, len(task), config.batch_size)
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=use_bf16):
+                pred = learner(jittered_batch(task, index, generator))[:, :, 0, 0].float()
+            loss = grasp_loss(pred, targets[torch.from_numpy(index)])
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()

@@ -51,25 +51,33 @@ class ModelSlot:
             return self._net
 
 
-def analyse(net: GraspNet, rgb: np.ndarray) -> GraspActivation:
-    """Forward a full frame and find the quality peak with a 3x3 weighted centroid."""
+def analyse(net: GraspNet, rgb: np.ndarray, radius: int = 3) -> GraspActivation:
+    """Forward a full frame and locate the object: the centroid of Q - 0.5 (where positive)
+    over a (2 radius + 1)^2 window around the maximum. Several neighbouring cells saturate
+    near an object; their centroid stays on it where the arg-max alone would wander."""
     start = time.perf_counter()
     with torch.inference_mode():
         out = net(image_to_tensor(rgb).contiguous(memory_format=torch.channels_last))[0].numpy()
     ms = 1000.0 * (time.perf_counter() - start)
     q, c, s = out
     i, j = np.unravel_index(int(np.argmax(q)), q.shape)
-    i0, i1, j0, j1 = max(i - 1, 0), min(i + 2, q.shape[0]), max(j - 1, 0), min(j + 2, q.shape[1])
-    window = q[i0:i1, j0:j1]
+    i0, i1 = max(i - radius, 0), min(i + radius + 1, q.shape[0])
+    j0, j1 = max(j - radius, 0), min(j + radius + 1, q.shape[1])
+    weights = np.clip(q[i0:i1, j0:j1] - 0.5, 0.0, None)
+    if weights.sum() <= 0:  # nothing above chance: fall back on the maximum itself
+        weights = (q[i0:i1, j0:j1] >= q[i, j]).astype(float)
+    weights /= weights.sum()
     u_cells, v_cells = cell_centers(*q.shape)
-    weights = window / max(window.sum(), 1e-9)
     peak_u = float((weights.sum(axis=0) * u_cells[j0:j1]).sum())
     peak_v = float((weights.sum(axis=1) * v_cells[i0:i1]).sum())
+    # The angle: averaged over the same cells, as a vector (cos 2θ, sin 2θ).
+    cos2 = float((weights * c[i0:i1, j0:j1]).sum())
+    sin2 = float((weights * s[i0:i1, j0:j1]).sum())
     return GraspActivation(
         valid=True,
         peak_uv=np.array([peak_u, peak_v]),
         peak_quality=float(q[i, j]),
-        angle=angle_from_outputs(float(c[i, j]), float(s[i, j])),
+        angle=angle_from_outputs(cos2, sin2),
         quality_map=q,
         forward_ms=ms,
     )

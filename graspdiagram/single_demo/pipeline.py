@@ -1,4 +1,4 @@
-"""The single-demonstration method end to end: demonstrate, train, grasp (seed 001).
+"""The single-demonstration pipeline: demonstrate, train, grasp (seed 001).
 
     demo = record_demonstration(scenario, "mug")            # scripted operator in simulation
     net, result = train_for_demonstration(demo, earlier)    # seconds; Reptile init if earlier
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from functools import lru_cache
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,7 +26,7 @@ from graspdiagram.learning.grasp_dataset import DatasetConfig, make_crop_set
 from graspdiagram.learning.grasp_net import GraspNet, GraspNetConfig
 from graspdiagram.learning.grasp_train import TrainConfig, TrainResult, train_grasp_net
 from graspdiagram.learning.reptile import ReptileConfig, reptile_init
-from graspdiagram.perception.grasp_net_system import GraspNetSystem, ModelSlot
+from graspdiagram.perception.grasp_net_system import GraspNetSystem, ModelSlot, analyse
 from graspdiagram.scenario import Scenario
 from graspdiagram.station import make_station, ports
 from graspdiagram.station.ik import solve_grasp_frame_ik
@@ -55,6 +56,15 @@ def hover_pose_over(X_WG_grasp: RigidTransform, X_GC: RigidTransform, camera_hei
     p_WC = np.array([p_target[0], p_target[1], camera_height])
     p_WG = p_WC - R_WG.matrix() @ X_GC.translation()
     return RigidTransform(R_WG, p_WG)
+
+
+@lru_cache(maxsize=4)
+def _camera_in_grasp_frame(arm: str) -> RigidTransform:
+    """X_GC: the wrist camera's optical frame in the grasp frame (fixed for an arm)."""
+    station = make_station(Scenario(arm=arm))
+    context = station.CreateDefaultContext()
+    X_WG = station.GetOutputPort(ports.EE_POSE).Eval(context)
+    return X_WG.inverse().multiply(station.GetOutputPort(ports.CAMERA_POSE).Eval(context))
 
 
 def _object_model(scenario: Scenario, instance: str) -> str:
@@ -87,7 +97,7 @@ def record_demonstration(
     station = make_station(scenario, meshcat=meshcat)
     probe = station.CreateDefaultContext()
     X_WG0 = station.GetOutputPort(ports.EE_POSE).Eval(probe)
-    X_GC = X_WG0.inverse().multiply(station.GetOutputPort(ports.CAMERA_POSE).Eval(probe))
+    X_GC = _camera_in_grasp_frame(scenario.arm)
     X_WO = station.object_pose(probe, instance)
     X_WG_grasp = nearest_grasp_flip(X_WO.multiply(RigidTransform(X_OG)), X_WG0)
     X_WG_hover = hover_pose_over(X_WG_grasp, X_GC, config.hover_camera_height)
@@ -212,14 +222,19 @@ class AttemptResult:
         }
 
 
-def demo_motion(demo: Demonstration, open_width: float) -> DemoMotion:
+def demo_motion(demo: Demonstration, net: GraspNet, open_width: float) -> DemoMotion:
+    """The demonstrated hover -> grasp motion, and where `net` sees the object in the
+    demonstration's hover frame (the servo's target)."""
     X_WHover = RigidTransform(demo.X_WHover)
     X_WGrasp = RigidTransform(demo.X_WGrasp)
+    reference = analyse(net, demo.hover_rgb)
     return DemoMotion(
         X_HoverGrasp=X_WHover.inverse().multiply(X_WGrasp).GetAsMatrix4(),
         grasp_width=demo.gripper_width,
         grasp_force=demo.gripper_force,
         open_width=open_width,
+        target_uv=tuple(float(x) for x in reference.peak_uv),
+        target_angle=reference.angle,
     )
 
 
@@ -233,14 +248,16 @@ def attempt_grasp(
     start_xy: tuple[float, float] | None = None,
     time_limit: float = 40.0,
 ) -> AttemptResult:
-    """Starting at the demonstrated hover height and orientation above `start_xy` (default:
-    the workspace centre), servo to the object with the trained network, replay the
-    demonstrated grasp, lift, and judge it."""
+    """Starting at the demonstrated hover height and orientation with the camera above
+    `start_xy` (default: the workspace centre), servo to the object with the trained network,
+    replay the demonstrated grasp, lift, and judge it."""
     model = _object_model(scenario, instance)
     ws = scenario.placement.workspace
     xy = start_xy if start_xy is not None else (float(np.mean(ws.x)), float(np.mean(ws.y)))
     X_WHover = RigidTransform(demo.X_WHover)
-    X_WStart = RigidTransform(X_WHover.rotation(), [xy[0], xy[1], X_WHover.translation()[2]])
+    camera_height = demo.extra.get("hover_camera_height", config.hover_camera_height)
+    look_at = RigidTransform(X_WHover.rotation(), [xy[0], xy[1], 0.0])
+    X_WStart = hover_pose_over(look_at, _camera_in_grasp_frame(scenario.arm), camera_height)
     scenario = dataclasses.replace(scenario, initial_q=list(solve_grasp_frame_ik(scenario.arm, X_WStart)))
     station = make_station(scenario, meshcat=meshcat)
     builder = DiagramBuilder()
@@ -248,7 +265,7 @@ def attempt_grasp(
     grasp_net = builder.AddSystem(GraspNetSystem(ModelSlot(net), period=1.0 / scenario.camera.fps))
     builder.Connect(station.GetOutputPort(ports.COLOR_IMAGE), grasp_net.GetInputPort(ports.COLOR_IMAGE))
     image_size = (scenario.camera.width, scenario.camera.height)
-    servo = builder.AddSystem(SingleDemoServo(demo_motion(demo, station.arm.max_width), image_size, config.servo))
+    servo = builder.AddSystem(SingleDemoServo(demo_motion(demo, net, station.arm.max_width), image_size, config.servo))
     builder.Connect(grasp_net.GetOutputPort("activation"), servo.GetInputPort("activation"))
     builder.Connect(station.GetOutputPort(ports.EE_POSE), servo.GetInputPort(ports.EE_POSE))
     builder.Connect(station.GetOutputPort(ports.CAMERA_POSE), servo.GetInputPort(ports.CAMERA_POSE))

@@ -1,0 +1,121 @@
+"""`graspdiagram demo --method single-demo`: demonstrate, store, train, grasp the moved object.
+
+The demonstration goes into the object store; earlier demonstrations of other objects (same
+arm) give the Reptile initialisation and extra negatives. The trained weights are written as
+safetensors beside the store and referenced from the demonstration.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from graspdiagram.bench.common import write_json
+from graspdiagram.learning.grasp_train import TrainConfig, TrainingJob
+from graspdiagram.learning.grasp_weights import save_grasp_net
+from graspdiagram.scenario import ObjectPlacement, Pose, Scenario, Workspace
+from graspdiagram.single_demo.pipeline import SingleDemoConfig, attempt_grasp, record_demonstration, train_for_demonstration
+from graspdiagram.station.objects import object_info
+from graspdiagram.store import ObjectStore
+
+# Where attempts put the object: the area the wrist camera sees from the start pose.
+ATTEMPT_AREA = Workspace(x=[0.40, 0.58], y=[-0.11, 0.11], yaw_deg=[-90.0, 90.0])
+
+
+def weights_path(store: ObjectStore, demo_id: int) -> Path:
+    return store.path.parent / f"{store.path.stem}_weights" / f"demo_{demo_id}.safetensors"
+
+
+def _idle_simulator(scenario: Scenario, demo, meshcat):
+    """The station holding still at the demonstrated hover pose, shown live in meshcat."""
+    from pydrake.math import RigidTransform
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+
+    from graspdiagram.station import make_station
+    from graspdiagram.station.ik import solve_grasp_frame_ik
+
+    q = solve_grasp_frame_ik(scenario.arm, RigidTransform(demo.X_WHover))
+    station = make_station(dataclasses.replace(scenario, initial_q=list(q)), meshcat=meshcat)
+    builder = DiagramBuilder()
+    builder.AddSystem(station)
+    simulator = Simulator(builder.Build())
+    simulator.set_target_realtime_rate(1.0)
+    return simulator
+
+
+def _train_with_progress(demo, earlier, config, seed, idle=None):
+    """Trains in a background thread; meanwhile the robot keeps running (`idle` simulator)."""
+    job = TrainingJob(train_for_demonstration, demo=demo, earlier=earlier, config=config, seed=seed).start()
+    init = "Reptile init" if any(d.object_name != demo.object_name for d in earlier) else "from scratch"
+    with tqdm(total=100, desc=f"training ({init})", unit="%", mininterval=1.0) as bar:
+        while not job.done:
+            if idle is not None:
+                idle.AdvanceTo(idle.get_context().get_time() + 0.1)
+            else:
+                time.sleep(0.2)
+            done = int(100 * job.progress)
+            if done > bar.n:
+                bar.set_postfix(loss=f"{job.loss:.4f}" if job.loss is not None else "-", refresh=False)
+                bar.update(done - bar.n)
+        bar.update(100 - bar.n)
+    return job.wait()
+
+
+def run_single_demo_session(args) -> int:
+    meshcat = None
+    if not args.headless:
+        from pydrake.geometry import StartMeshcat
+
+        meshcat = StartMeshcat()
+        print(f"meshcat: {meshcat.web_url()}", flush=True)
+    rng = np.random.default_rng(args.seed)
+    model = args.object
+    name = object_info(model).name
+    demo_pose = Pose([0.49, 0.0, 0.0], [0.0, 0.0, float(rng.uniform(-30, 30))])
+    scenario = Scenario(arm=args.arm, objects=[ObjectPlacement(model, pose=demo_pose)])
+    config = SingleDemoConfig(train=TrainConfig(iterations=args.iterations))
+    print(f"1/3 demonstrating '{name}' with the {args.arm} ({args.operator} operator)", flush=True)
+    if args.operator == "meshcat":
+        if meshcat is None:
+            from graspdiagram.errors import GraspDiagramError
+
+            raise GraspDiagramError("the meshcat operator needs meshcat", "drop --headless")
+        from graspdiagram.single_demo.teleop import record_demonstration_interactive
+
+        demo = record_demonstration_interactive(scenario, name, meshcat, config.grasp_force)
+    else:
+        demo = record_demonstration(scenario, name, config, meshcat=meshcat)
+    with ObjectStore(args.store) as store:
+        earlier = store.list_demonstrations(arm=args.arm)
+        demo.id = store.add_demonstration(demo)
+        print(f"   stored demonstration {demo.id} in {store.path}", flush=True)
+        print(f"2/3 training the grasp network ({len(earlier)} earlier demonstrations)", flush=True)
+        idle = _idle_simulator(scenario, demo, meshcat) if meshcat is not None else None
+        net, result, info = _train_with_progress(demo, earlier, config, args.seed, idle)
+        path = save_grasp_net(weights_path(store, demo.id), net, {"demo_id": demo.id, "training": info})
+        store.set_demonstration_weights(demo.id, str(path))
+    print(f"   {info['iterations']} iterations in {info['train_seconds']:.1f} s, validation accuracy "
+          f"{100 * (info['val_accuracy'] or 0):.1f}%; weights {path}", flush=True)
+    print(f"3/3 grasping '{name}' after moving it ({args.attempts} attempts)", flush=True)
+    attempts = []
+    for k in range(args.attempts):
+        pose = Pose([float(rng.uniform(*ATTEMPT_AREA.x)), float(rng.uniform(*ATTEMPT_AREA.y)), 0.0],
+                    [0.0, 0.0, demo_pose.rpy_deg[2] + float(rng.uniform(*ATTEMPT_AREA.yaw_deg))])
+        moved = dataclasses.replace(scenario, objects=[ObjectPlacement(model, pose=pose)])
+        attempt = attempt_grasp(moved, name, net, demo, config, meshcat=meshcat)
+        row = attempt.as_dict()
+        attempts.append({"pose": dataclasses.asdict(pose), **row})
+        verdict = "grasped" if row["success"] else f"failed: {row['reason']}"
+        print(f"   attempt {k + 1}: object at ({pose.xyz[0]:.2f}, {pose.xyz[1]:.2f}) turned "
+              f"{pose.rpy_deg[2] - demo_pose.rpy_deg[2]:+.0f} deg -> {verdict}", flush=True)
+    successes = sum(a["success"] for a in attempts)
+    print(f"{successes}/{len(attempts)} grasps succeeded", flush=True)
+    if args.json:
+        write_json(args.json, {"arm": args.arm, "object": name, "demo_id": demo.id, "training": info,
+                               "weights": str(path), "attempts": attempts, "successes": successes})
+    return 0

@@ -1,0 +1,119 @@
+"""Single-demo systems: the network and servo with fixed images, and one simulated grasp."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.sensors import ImageRgba8U
+
+from graspdiagram.control.servo import DemoMotion, Phase, ServoConfig, SingleDemoServo
+from graspdiagram.perception.grasp_net_system import GraspNetSystem, ModelSlot, analyse
+from graspdiagram.station import ports
+from graspdiagram.station.ports import EeCommandMode
+from tests.grasp_fixtures import synthetic_frame
+
+# Camera looking straight down: image +u is world +x, image +v is world -y.
+X_WC = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.5, 0.0, 0.35])
+X_WG = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.44, 0.0, 0.25])
+MOTION = DemoMotion(X_HoverGrasp=RigidTransform([0.06, 0.0, 0.2]).GetAsMatrix4(), grasp_width=0.0, grasp_force=40.0, open_width=0.08)
+
+
+def _image(rgb):
+    image = ImageRgba8U(rgb.shape[1], rgb.shape[0])
+    image.mutable_data[:, :, :3] = rgb
+    image.mutable_data[:, :, 3] = 255
+    return image
+
+
+def _servo_loop(net, rgb, seconds, config=ServoConfig(), demo_frame=None):
+    """Net + servo with a fixed image and fixed poses; returns outputs after `seconds`.
+    With a demonstration frame the servo aims where the net sees the object in it."""
+    builder = DiagramBuilder()
+    grasp_net = builder.AddSystem(GraspNetSystem(ModelSlot(net), period=0.1))
+    motion = MOTION
+    if demo_frame is not None:
+        reference = analyse(net, demo_frame)
+        motion = dataclasses.replace(MOTION, target_uv=tuple(reference.peak_uv), target_angle=reference.angle)
+    servo = builder.AddSystem(SingleDemoServo(motion, (640, 480), config))
+    builder.Connect(grasp_net.GetOutputPort("activation"), servo.GetInputPort("activation"))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    root = simulator.get_mutable_context()
+    grasp_net.GetInputPort(ports.COLOR_IMAGE).FixValue(grasp_net.GetMyMutableContextFromRoot(root), _image(rgb))
+    servo_context = servo.GetMyMutableContextFromRoot(root)
+    servo.GetInputPort(ports.EE_POSE).FixValue(servo_context, X_WG)
+    servo.GetInputPort(ports.CAMERA_POSE).FixValue(servo_context, X_WC)
+    servo.GetInputPort("attempt").FixValue(servo_context, 0)
+    simulator.AdvanceTo(seconds)
+    out = {name: servo.GetOutputPort(name).Eval(servo_context) for name in
+           ("status", ports.EE_TWIST_COMMAND, ports.EE_COMMAND_MODE, ports.EE_POSE_COMMAND)}
+    out["activation"] = grasp_net.GetOutputPort("activation").Eval(grasp_net.GetMyContextFromRoot(root))
+    return out
+
+
+def test_servo_moves_toward_the_object_and_turns_the_right_way(trained_bar):
+    _, net, _, _ = trained_bar
+    # The bar 70 px right of centre and turned 25 deg counter-clockwise as displayed.
+    rgb = synthetic_frame("bar", center=(390, 240), angle_deg=25.0)
+    out = _servo_loop(net, rgb, 0.35)
+    assert out["status"].phase == Phase.SERVO
+    assert out[ports.EE_COMMAND_MODE] == EeCommandMode.TWIST
+    activation = out["activation"]
+    assert activation.peak_uv[0] == pytest.approx(390, abs=12)
+    assert np.degrees(activation.angle) == pytest.approx(25, abs=8)
+    w, v = np.asarray(out[ports.EE_TWIST_COMMAND][:3]), np.asarray(out[ports.EE_TWIST_COMMAND][3:])
+    # Image +u is world +x: the camera must move that way...
+    v_camera = v - np.cross(w, X_WG.translation() - X_WC.translation())
+    assert v_camera[0] > 0.01 and abs(v_camera[1]) < 0.3 * v_camera[0] and v_camera[2] == 0
+    # ... and turn by -theta about its own +Z (the object appears turned by +theta).
+    w_C = X_WC.rotation().inverse() @ w
+    assert w_C[2] < -0.1
+
+
+def test_servo_converges_on_a_centred_upright_object_and_replays_the_demo(trained_bar):
+    frame, net, _, _ = trained_bar
+    out = _servo_loop(net, frame, 1.0, demo_frame=frame)
+    status = out["status"]
+    assert status.phase in (Phase.REPLAY, Phase.CLOSE), status.history
+    expected = X_WG.multiply(RigidTransform(MOTION.X_HoverGrasp))
+    assert np.allclose(out[ports.EE_POSE_COMMAND].translation(), expected.translation())
+    assert out[ports.EE_COMMAND_MODE] == EeCommandMode.POSE
+
+
+def test_servo_gives_up_with_a_reason_when_the_object_is_lost(trained_bar):
+    _, net, _, _ = trained_bar
+    empty = synthetic_frame("none", color=(150, 130, 110))  # nothing but the table
+    out = _servo_loop(net, empty, 2.5, ServoConfig(lost_after=1.0))
+    assert out["status"].phase == Phase.FAILED
+    assert "lost object" in out["status"].reason
+    assert np.allclose(out[ports.EE_TWIST_COMMAND], 0.0)
+    assert out[ports.EE_COMMAND_MODE] == EeCommandMode.HOLD
+
+
+def test_servo_times_out_instead_of_wandering(trained_bar):
+    _, net, _, _ = trained_bar
+    rgb = synthetic_frame("bar", center=(390, 240))  # never centred: the image is fixed
+    out = _servo_loop(net, rgb, 1.2, ServoConfig(servo_timeout=1.0))
+    assert out["status"].phase == Phase.FAILED and "timeout" in out["status"].reason
+    assert np.allclose(out[ports.EE_TWIST_COMMAND], 0.0)
+
+
+@pytest.mark.slow
+def test_one_demonstration_then_a_grasp_of_the_moved_object():
+    from graspdiagram.learning.grasp_train import TrainConfig
+    from graspdiagram.scenario import ObjectPlacement, Pose, Scenario
+    from graspdiagram.single_demo import SingleDemoConfig, attempt_grasp, record_demonstration, train_for_demonstration
+
+    scenario = Scenario(arm="panda", objects=[ObjectPlacement("small_box", pose=Pose([0.5, 0.0, 0.0], [0, 0, 20]))])
+    demo = record_demonstration(scenario, "small_box")
+    assert demo.extra["demo_lift_m"] > 0.03  # the demonstrator's own grasp worked
+    config = SingleDemoConfig(train=TrainConfig(iterations=150, eval_every=50))
+    net, result, info = train_for_demonstration(demo, [], config)
+    assert info["init"] == "scratch" and result.final_accuracy > 0.9
+    moved = dataclasses.replace(scenario, objects=[ObjectPlacement("small_box", pose=Pose([0.45, 0.06, 0.0], [0, 0, 70]))])
+    attempt = attempt_grasp(moved, "small_box", net, demo, config)
+    assert attempt.outcome.success, attempt.as_dict()
+    assert attempt.outcome.position_error < 0.02
