@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -11,6 +13,7 @@ import pytest
 import graspdiagram  # noqa: F401  (first: keeps triton out of the render processes, see its __init__)
 
 _TMP = Path(tempfile.mkdtemp(prefix="graspdiagram-tests-"))
+atexit.register(shutil.rmtree, _TMP, ignore_errors=True)
 for var in ("XDG_CACHE_HOME", "XDG_CONFIG_HOME", "XDG_DATA_HOME", "MPLCONFIGDIR"):
     os.environ[var] = str(_TMP / var.lower())
 os.environ["HF_HUB_OFFLINE"] = "1"

@@ -110,7 +110,7 @@ def test_loading_bad_weights_is_a_clear_error(tmp_path):
 def test_reptile_changes_the_initialisation_and_speeds_up_a_new_task():
     tasks = [make_crop_set(synthetic_frame(s, c, seed=i), config=SMALL, seed=i)
              for i, (s, c) in enumerate([("bar", (200, 40, 40)), ("L", (40, 160, 60)), ("ring", (40, 60, 200))])]
-    config = ReptileConfig(meta_iterations=60, inner_steps=8, seed=0)
+    config = ReptileConfig(meta_iterations=40, inner_steps=5, batch_size=64, seed=0)
     init = reptile_init(tasks, config)
     fresh = GraspNet().state_dict()
     assert any(not torch.allclose(init[k], fresh[k]) for k in fresh)
@@ -119,7 +119,7 @@ def test_reptile_changes_the_initialisation_and_speeds_up_a_new_task():
     val = make_crop_set(held_out, config=SMALL, seed=21)
     scratch_losses, reptile_losses = [], []
     for seed in (1, 2):
-        short = TrainConfig(iterations=40, eval_every=40, seed=seed)
+        short = TrainConfig(iterations=40, eval_every=40, batch_size=64, seed=seed)
         _, from_scratch = train_grasp_net(train, val, short)
         _, from_reptile = train_grasp_net(train, val, short, init_state=init)
         scratch_losses.append(from_scratch.history[-1]["loss"])

@@ -21,6 +21,10 @@ from graspdiagram.learning.grasp_net import GraspNet, GraspNetConfig
 @dataclass(frozen=True)
 class TrainConfig:
     iterations: int = 2000  # the paper's count from scratch; half of it after a Reptile init
+    # Stop early once the held-out accuracy has reached this on `patience` consecutive checks
+    # (None: always run all iterations, as for the paper's training curves).
+    early_stop_accuracy: float | None = 0.99
+    patience: int = 3
     batch_size: int = 128
     lr: float = 1e-3
     seed: int = 0
@@ -36,6 +40,7 @@ class TrainResult:
     history: list[dict] = field(default_factory=list)  # {"iteration", "loss", "val_accuracy"}
     seconds: float = 0.0
     iterations: int = 0
+    stopped_early: bool = False
 
     @property
     def final_accuracy(self) -> float | None:
@@ -94,6 +99,7 @@ def train_grasp_net(
     result = TrainResult()
     start = time.perf_counter()
     running = 0.0
+    good_checks = 0
     for it in range(1, config.iterations + 1):
         if should_stop is not None and should_stop():
             break
@@ -112,9 +118,16 @@ def train_grasp_net(
             entry = {"iteration": it, "loss": running, "seconds": time.perf_counter() - start}
             entry["val_accuracy"] = accuracy(net, val) if val is not None else None
             result.history.append(entry)
+            if config.early_stop_accuracy is not None and entry["val_accuracy"] is not None:
+                good_checks = good_checks + 1 if entry["val_accuracy"] >= config.early_stop_accuracy else 0
         if on_progress is not None:
             on_progress(it, config.iterations, running)
         result.iterations = it
+        if config.early_stop_accuracy is not None and good_checks >= config.patience:
+            result.stopped_early = True
+            if on_progress is not None:
+                on_progress(config.iterations, config.iterations, running)
+            break
     result.seconds = time.perf_counter() - start
     net.eval()
     return net, result

@@ -20,11 +20,14 @@ from graspdiagram.learning.grasp_train import grasp_loss, use_bfloat16
 
 @dataclass(frozen=True)
 class ReptileConfig:
-    meta_iterations: int = 100
-    inner_steps: int = 8
+    # Measured on demonstrations in simulation: larger meta-steps or longer inner loops pull the
+    # initialisation onto the earlier objects so hard that its Q saturates and a new object's
+    # training stalls at chance; these gentler settings do not.
+    meta_iterations: int = 60
+    inner_steps: int = 5
     inner_lr: float = 1e-3
     batch_size: int = 128
-    meta_step: float = 1.0  # annealed linearly to 0 over the meta-iterations
+    meta_step: float = 0.3  # annealed linearly to 0 over the meta-iterations
     seed: int = 0
     threads: int = 2
     bf16: str = "auto"

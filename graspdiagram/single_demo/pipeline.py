@@ -153,37 +153,56 @@ def crop_sets(demo: Demonstration, earlier: list[Demonstration], config: SingleD
     return train, val
 
 
+def reptile_tasks(demos: list[Demonstration], exclude: str = "", seed: int = 0) -> list:
+    """One small crop set per demonstration of another object (Reptile's tasks)."""
+    frames = [d.hover_rgb for d in demos]
+    return [make_crop_set(d.hover_rgb, frames[:i] + frames[i + 1:], DatasetConfig(positives=512, negatives=512), seed=seed + i)
+            for i, d in enumerate(demos) if d.object_name != exclude]
+
+
+def meta_init_for(demos: list[Demonstration], config: SingleDemoConfig = SingleDemoConfig(), seed: int = 0,
+                  exclude: str = "") -> dict | None:
+    """The Reptile initialisation learned on these demonstrations (None without any). It
+    depends only on earlier demonstrations, so it can be computed before the next object
+    arrives (the demo session does it in the background)."""
+    tasks = reptile_tasks(demos, exclude, seed)
+    return reptile_init(tasks, replace_seed(config.reptile, seed), config.net) if tasks else None
+
+
 def train_for_demonstration(
     demo: Demonstration,
     earlier: list[Demonstration] = (),
     config: SingleDemoConfig = SingleDemoConfig(),
     seed: int = 0,
     on_progress=None,
+    meta_init: dict | None = None,
 ) -> tuple[GraspNet, TrainResult, dict]:
-    """Trains the grasp network for one demonstration: 2000 iterations from scratch, or a
-    Reptile initialisation from the earlier demonstrations and half the iterations."""
+    """Trains the grasp network for one demonstration: 2000 iterations from scratch, or from a
+    Reptile initialisation (given as `meta_init`, else learned here from the earlier
+    demonstrations of other objects) and half the iterations."""
     start = time.perf_counter()
-    train, val = crop_sets(demo, earlier, config, seed)
-    init_state, iterations, meta_seconds = None, config.train.iterations, 0.0
-    tasks = [make_crop_set(d.hover_rgb, [demo.hover_rgb], DatasetConfig(positives=512, negatives=512), seed=seed + i)
-             for i, d in enumerate(earlier) if d.object_name != demo.object_name]
-    if tasks:
+    others = [d for d in earlier if d.object_name != demo.object_name]
+    train, val = crop_sets(demo, others, config, seed)
+    meta_seconds = 0.0
+    if meta_init is None and others:
         meta_start = time.perf_counter()
-        init_state = reptile_init(tasks, replace_seed(config.reptile, seed), config.net)
+        meta_init = meta_init_for(others, config, seed)
         meta_seconds = time.perf_counter() - meta_start
-        iterations = config.train.iterations // 2
-    train_config = TrainConfig(
-        iterations=iterations, batch_size=config.train.batch_size, lr=config.train.lr, seed=seed,
-        eval_every=config.train.eval_every, threads=config.train.threads,
-    )
-    net, result = train_grasp_net(train, val, train_config, config.net, init_state, on_progress=on_progress)
+    iterations = config.train.iterations // 2 if meta_init is not None else config.train.iterations
+    train_config = dataclasses.replace(config.train, iterations=iterations, seed=seed)
+    train_start = time.perf_counter()
+    net, result = train_grasp_net(train, val, train_config, config.net, meta_init, on_progress=on_progress)
     info = {
         "demo_id": demo.id,
         "object": demo.object_name,
-        "init": "reptile" if tasks else "scratch",
-        "earlier_demos": len(tasks),
+        "init": "reptile" if meta_init is not None else "scratch",
+        "earlier_demos": len(others),
         "iterations": result.iterations,
-        "train_seconds": time.perf_counter() - start,
+        "max_iterations": iterations,
+        "stopped_early": result.stopped_early,
+        # What a new object costs once the Reptile initialisation exists (datasets + training).
+        "train_seconds": time.perf_counter() - start - meta_seconds,
+        "network_seconds": time.perf_counter() - train_start,
         "reptile_seconds": meta_seconds,
         "val_accuracy": result.final_accuracy,
         "seed": seed,

@@ -16,18 +16,50 @@ from tqdm import tqdm
 
 from graspdiagram.bench.common import write_json
 from graspdiagram.learning.grasp_train import TrainConfig, TrainingJob
-from graspdiagram.learning.grasp_weights import save_grasp_net
+from graspdiagram.learning.grasp_weights import load_grasp_net, save_grasp_net
 from graspdiagram.scenario import ObjectPlacement, Pose, Scenario, Workspace
-from graspdiagram.single_demo.pipeline import SingleDemoConfig, attempt_grasp, record_demonstration, train_for_demonstration
+from graspdiagram.single_demo.pipeline import (
+    SingleDemoConfig,
+    attempt_grasp,
+    meta_init_for,
+    record_demonstration,
+    train_for_demonstration,
+)
 from graspdiagram.station.objects import object_info
 from graspdiagram.store import ObjectStore
 
+MIN_ACCURACY = 0.9  # below this on held-out crops, the network is not used to grasp
 # Where attempts put the object: the area the wrist camera sees from the start pose.
 ATTEMPT_AREA = Workspace(x=[0.40, 0.58], y=[-0.11, 0.11], yaw_deg=[-90.0, 90.0])
 
 
+def weights_dir(store: ObjectStore) -> Path:
+    return store.path.parent / f"{store.path.stem}_weights"
+
+
 def weights_path(store: ObjectStore, demo_id: int) -> Path:
-    return store.path.parent / f"{store.path.stem}_weights" / f"demo_{demo_id}.safetensors"
+    return weights_dir(store) / f"demo_{demo_id}.safetensors"
+
+
+def _meta_init_path(store: ObjectStore, arm: str) -> Path:
+    return weights_dir(store) / f"reptile_init_{arm}.safetensors"
+
+
+def load_meta_init(store: ObjectStore, arm: str, demos) -> dict | None:
+    """The cached Reptile initialisation, if it was learned on exactly these demonstrations."""
+    path = _meta_init_path(store, arm)
+    if not path.is_file():
+        return None
+    net, info = load_grasp_net(path)
+    return net.state_dict() if sorted(info.get("demo_ids", [])) == sorted(d.id for d in demos) else None
+
+
+def save_meta_init(store: ObjectStore, arm: str, state: dict, demos) -> Path:
+    from graspdiagram.learning.grasp_net import GraspNet
+
+    net = GraspNet()
+    net.load_state_dict(state)
+    return save_grasp_net(_meta_init_path(store, arm), net, {"demo_ids": sorted(d.id for d in demos)})
 
 
 def _idle_simulator(scenario: Scenario, demo, meshcat):
@@ -48,9 +80,10 @@ def _idle_simulator(scenario: Scenario, demo, meshcat):
     return simulator
 
 
-def _train_with_progress(demo, earlier, config, seed, idle=None):
+def _train_with_progress(demo, earlier, config, seed, meta_init=None, idle=None):
     """Trains in a background thread; meanwhile the robot keeps running (`idle` simulator)."""
-    job = TrainingJob(train_for_demonstration, demo=demo, earlier=earlier, config=config, seed=seed).start()
+    job = TrainingJob(train_for_demonstration, demo=demo, earlier=earlier, config=config, seed=seed,
+                      meta_init=meta_init).start()
     init = "Reptile init" if any(d.object_name != demo.object_name for d in earlier) else "from scratch"
     with tqdm(total=100, desc=f"training ({init})", unit="%", mininterval=1.0) as bar:
         while not job.done:
@@ -91,17 +124,30 @@ def run_single_demo_session(args) -> int:
     else:
         demo = record_demonstration(scenario, name, config, meshcat=meshcat)
     with ObjectStore(args.store) as store:
-        earlier = store.list_demonstrations(arm=args.arm)
+        earlier = [d for d in store.list_demonstrations(arm=args.arm) if d.object_name != name]
+        meta_init = load_meta_init(store, args.arm, earlier) if earlier else None
         demo.id = store.add_demonstration(demo)
         print(f"   stored demonstration {demo.id} in {store.path}", flush=True)
-        print(f"2/3 training the grasp network ({len(earlier)} earlier demonstrations)", flush=True)
+        print(f"2/3 training the grasp network ({len(earlier)} earlier demonstrations of other objects"
+              + (", cached Reptile initialisation" if meta_init is not None else "") + ")", flush=True)
         idle = _idle_simulator(scenario, demo, meshcat) if meshcat is not None else None
-        net, result, info = _train_with_progress(demo, earlier, config, args.seed, idle)
+        net, result, info = _train_with_progress(demo, earlier, config, args.seed, meta_init, idle)
         path = save_grasp_net(weights_path(store, demo.id), net, {"demo_id": demo.id, "training": info})
         store.set_demonstration_weights(demo.id, str(path))
+        all_demos = store.list_demonstrations(arm=args.arm)
     print(f"   {info['iterations']} iterations in {info['train_seconds']:.1f} s, validation accuracy "
           f"{100 * (info['val_accuracy'] or 0):.1f}%; weights {path}", flush=True)
+    if (info["val_accuracy"] or 0.0) < MIN_ACCURACY:
+        from graspdiagram.errors import GraspDiagramError
+
+        raise GraspDiagramError(
+            f"the network for '{name}' reached only {100 * (info['val_accuracy'] or 0):.0f}% validation "
+            f"accuracy (needs {100 * MIN_ACCURACY:.0f}%); grasping with it would chase noise",
+            "demonstrate again with the object centred in the hover frame, or train longer (--iterations)",
+        )
     print(f"3/3 grasping '{name}' after moving it ({args.attempts} attempts)", flush=True)
+    # Meanwhile, learn the Reptile initialisation the next object will start from.
+    meta_job = TrainingJob(lambda on_progress: meta_init_for(all_demos, config, args.seed)).start()
     attempts = []
     for k in range(args.attempts):
         pose = Pose([float(rng.uniform(*ATTEMPT_AREA.x)), float(rng.uniform(*ATTEMPT_AREA.y)), 0.0],
@@ -115,6 +161,10 @@ def run_single_demo_session(args) -> int:
               f"{pose.rpy_deg[2] - demo_pose.rpy_deg[2]:+.0f} deg -> {verdict}", flush=True)
     successes = sum(a["success"] for a in attempts)
     print(f"{successes}/{len(attempts)} grasps succeeded", flush=True)
+    next_init = meta_job.wait()
+    if next_init is not None:
+        with ObjectStore(args.store) as store:
+            save_meta_init(store, args.arm, next_init, all_demos)
     if args.json:
         write_json(args.json, {"arm": args.arm, "object": name, "demo_id": demo.id, "training": info,
                                "weights": str(path), "attempts": attempts, "successes": successes})

@@ -1,0 +1,92 @@
+"""`graspdiagram bench single-demo-training`: the paper's Fig. 6 in simulation.
+
+Validation accuracy over training batches for one target object, on a balanced validation set
+that includes the other objects' frames as negatives:
+- single:  trained on the target's own frame only;
+- multi:   plus the other demonstrations' frames as extra negatives;
+- reptile: multi, starting from a Reptile initialisation learned on the other demonstrations.
+Averaged over seeds.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from graspdiagram.bench.common import machine_info
+from graspdiagram.bench.single_demo import DEMO_POSE
+from graspdiagram.learning.grasp_dataset import DatasetConfig, make_crop_set
+from graspdiagram.learning.grasp_train import TrainConfig, train_grasp_net
+from graspdiagram.learning.reptile import ReptileConfig, reptile_init
+from graspdiagram.scenario import ObjectPlacement, Scenario
+from graspdiagram.single_demo.pipeline import SingleDemoConfig, record_demonstration
+
+CONFIGS = ("single", "multi", "reptile")
+
+
+def bench_training_curves(arm: str, target: str, others: list[str], seeds: int, iterations: int,
+                          eval_every: int = 50) -> dict:
+    config = SingleDemoConfig()
+    frames = {}
+    for name in tqdm([target, *others], desc="demonstrations"):
+        demo = record_demonstration(Scenario(arm=arm, objects=[ObjectPlacement(name, pose=DEMO_POSE)]), name, config)
+        frames[name] = demo.hover_rgb
+    target_frame, other_frames = frames[target], [frames[n] for n in others]
+    val = make_crop_set(target_frame, other_frames, DatasetConfig(positives=512, negatives=512, other_frame_share=0.5), seed=10_000)
+    curves = {name: {"accuracy": [], "seconds": []} for name in CONFIGS}
+    checkpoints = None
+    for seed in tqdm(range(seeds), desc="seeds"):
+        single = make_crop_set(target_frame, [], config.dataset, seed=seed)
+        multi = make_crop_set(target_frame, other_frames, config.dataset, seed=seed)
+        tasks = [make_crop_set(f, [target_frame], DatasetConfig(positives=512, negatives=512), seed=seed + 1 + i)
+                 for i, f in enumerate(other_frames)]
+        start = time.perf_counter()
+        init = reptile_init(tasks, ReptileConfig(seed=seed))
+        meta_seconds = time.perf_counter() - start
+        train_config = TrainConfig(iterations=iterations, eval_every=eval_every, seed=seed, early_stop_accuracy=None)
+        for name, data, state in (("single", single, None), ("multi", multi, None), ("reptile", multi, init)):
+            _, result = train_grasp_net(data, val, train_config, init_state=state)
+            checkpoints = [h["iteration"] for h in result.history]
+            curves[name]["accuracy"].append([h["val_accuracy"] for h in result.history])
+            curves[name]["seconds"].append(result.seconds + (meta_seconds if name == "reptile" else 0.0))
+    out = {"machine": machine_info(), "arm": arm, "target": target, "others": others, "seeds": seeds,
+           "iterations": iterations, "validation_crops": len(val), "checkpoints": checkpoints, "curves": {}}
+    for name, c in curves.items():
+        acc = np.array(c["accuracy"])
+        out["curves"][name] = {
+            "accuracy_mean": acc.mean(axis=0).tolist(),
+            "accuracy_std": acc.std(axis=0).tolist(),
+            "seconds_mean": float(np.mean(c["seconds"])),
+            # First checkpoint at which the mean accuracy reaches 95% (None: never).
+            "iterations_to_95": next((it for it, a in zip(checkpoints, acc.mean(axis=0)) if a >= 0.95), None),
+        }
+    return out
+
+
+def plot_curves(result: dict, path: str | Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
+    x = np.array(result["checkpoints"])
+    for name, curve in result["curves"].items():
+        mean, std = np.array(curve["accuracy_mean"]), np.array(curve["accuracy_std"])
+        ax.plot(x, mean, label=name.capitalize())
+        ax.fill_between(x, mean - std, mean + std, alpha=0.2)
+    ax.set_xlabel("Batches")
+    ax.set_ylabel("Validation accuracy")
+    ax.set_title(f"Object: {result['target']} ({result['arm']}, {result['seeds']} seeds)")
+    ax.set_ylim(0.4, 1.01)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
