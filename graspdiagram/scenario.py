@@ -116,7 +116,7 @@ def _check_value(value, tp, where: str) -> None:
         check_fields(value, tp, where)
     elif origin is list:
         if not isinstance(value, list):
-            raise ScenarioError(f"field '{where}' must be a list, got {value!r}", f"write it as [a, b, ...] or as '- item' lines")
+            raise ScenarioError(f"field '{where}' must be a list, got {value!r}", "write it as [a, b, ...] or as '- item' lines")
         for i, item in enumerate(value):
             _check_value(item, args[0], f"{where}[{i}]")
     elif tp is float:
@@ -196,8 +196,8 @@ def validate(scenario: Scenario, source: str = "scenario") -> None:
             )
 
 
-def resolve_placements(scenario: Scenario) -> list[tuple[str, str, "RigidTransform"]]:
-    """(instance name, model, X_WO) for every object: fixed poses as given, the rest drawn from
+def resolve_placements(scenario: Scenario) -> list[tuple]:
+    """(instance name, model, X_WO RigidTransform) for every object: fixed poses as given, the rest drawn from
     the placement seed. Deterministic for a given scenario."""
     from pydrake.math import RigidTransform, RollPitchYaw
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 import torch
 
-from graspdiagram.learning.grasp_dataset import DatasetConfig, crop_at, make_crop_set, to_tensor
-from graspdiagram.learning.grasp_net import CROP, GraspNet, GraspNetConfig, angle_from_outputs, cell_centers, image_to_tensor
+from graspdiagram.learning.grasp_dataset import DatasetConfig, crop_at, make_crop_set
+from graspdiagram.learning.grasp_net import CROP, GraspNet, GraspNetConfig, angle_from_outputs, cell_centers
 from graspdiagram.learning.grasp_train import TrainConfig, accuracy, train_grasp_net
 from graspdiagram.learning.grasp_weights import load_grasp_net, save_grasp_net
 from graspdiagram.learning.reptile import ReptileConfig, reptile_init

@@ -40,16 +40,17 @@ class MeshcatGripperSlider(LeafSystem):
 
 def record_demonstration_interactive(
     scenario: Scenario, instance: str, meshcat, force: float = 40.0, timeout: float | None = None,
-    poll: float = 0.05,
+    poll: float = 0.05, on_poll=None,
 ) -> Demonstration:
     """Runs the station in real time until the user has recorded a hover frame and a grasp
-    and pressed Finish. `timeout` (wall seconds) ends an abandoned session with an error."""
+    and pressed Finish. `timeout` (wall seconds) ends an abandoned session with an error.
+    `on_poll(sim_time)` runs on the main thread every poll (meshcat accepts calls only there),
+    e.g. to play back recorded input."""
     station = make_station(scenario, meshcat=meshcat)
     probe = station.CreateDefaultContext()
     X_WG0 = station.GetOutputPort(ports.EE_POSE).Eval(probe)
     builder = DiagramBuilder()
     builder.AddSystem(station)
-    p = X_WG0.translation()
     rpy_lo = np.array([np.pi - 1e-3, -1e-3, -np.pi])
     rpy_hi = np.array([np.pi + 1e-3, 1e-3, np.pi])
     sliders = builder.AddSystem(MeshcatPoseSliders(
@@ -78,6 +79,8 @@ def record_demonstration_interactive(
     try:
         while True:
             simulator.AdvanceTo(simulator.get_context().get_time() + poll)
+            if on_poll is not None:
+                on_poll(simulator.get_context().get_time())
             if timeout is not None and time.monotonic() - start > timeout:
                 raise GraspDiagramError(
                     f"the interactive demonstration was not finished within {timeout:.0f} s",

@@ -15,7 +15,6 @@ from pydrake.geometry import (
     MakeRenderEngineVtk,
     ProximityProperties,
     RenderEngineVtkParams,
-    Rgba,
     SceneGraph,
 )
 from pydrake.geometry import AddContactMaterial
