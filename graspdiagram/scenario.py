@@ -196,6 +196,17 @@ def validate(scenario: Scenario, source: str = "scenario") -> None:
             )
 
 
+def model_of_instance(scenario: Scenario, instance: str) -> str:
+    """The model (name or path) behind an object instance name of resolve_placements."""
+    for name, model, _ in resolve_placements(scenario):
+        if name == instance:
+            return model
+    raise ScenarioError(
+        f"no object instance '{instance}' in the scenario",
+        "use one of: " + ", ".join(name for name, _, _ in resolve_placements(scenario)),
+    )
+
+
 def resolve_placements(scenario: Scenario) -> list[tuple]:
     """(instance name, model, X_WO RigidTransform) for every object: fixed poses as given, the rest drawn from
     the placement seed. Deterministic for a given scenario."""

@@ -12,7 +12,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from graspdiagram.control.waypoints import WaypointPlayer, nearest_grasp_flip, pick_waypoints
 from graspdiagram.errors import GraspDiagramError
-from graspdiagram.scenario import Scenario
+from graspdiagram.scenario import Scenario, model_of_instance
 from graspdiagram.station import make_station, ports
 from graspdiagram.station.grasp_check import GraspOutcome, GraspRecorder, judge_grasp
 from graspdiagram.station.objects import object_info
@@ -34,10 +34,8 @@ def run_scripted_pick(
     force: float = 40.0,
 ) -> PickResult:
     """Picks scenario object instance `target` with grasp X_OG (default: its reference grasp)."""
+    model = model_of_instance(scenario, target)
     station = make_station(scenario, meshcat=meshcat)
-    if target not in station.objects:
-        raise GraspDiagramError(f"no object instance '{target}' in the scenario", f"use one of: {', '.join(station.objects)}")
-    model = next(o.name for o in scenario.objects if (o.instance or object_info(o.name).name) == target or o.name == target)
     X_OG_ref = object_info(model).X_OG_reference()
     if X_OG is None:
         if X_OG_ref is None:

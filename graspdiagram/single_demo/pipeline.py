@@ -27,7 +27,7 @@ from graspdiagram.learning.grasp_net import GraspNet, GraspNetConfig
 from graspdiagram.learning.grasp_train import TrainConfig, TrainResult, train_grasp_net
 from graspdiagram.learning.reptile import ReptileConfig, reptile_init
 from graspdiagram.perception.grasp_net_system import GraspNetSystem, ModelSlot, analyse
-from graspdiagram.scenario import Scenario
+from graspdiagram.scenario import Scenario, model_of_instance
 from graspdiagram.station import make_station, ports
 from graspdiagram.station.ik import solve_grasp_frame_ik
 from graspdiagram.station.grasp_check import GraspOutcome, GraspRecorder, judge_grasp
@@ -67,16 +67,6 @@ def _camera_in_grasp_frame(arm: str) -> RigidTransform:
     return X_WG.inverse().multiply(station.GetOutputPort(ports.CAMERA_POSE).Eval(context))
 
 
-def _object_model(scenario: Scenario, instance: str) -> str:
-    for obj in scenario.objects:
-        if (obj.instance or object_info(obj.name).name) == instance:
-            return obj.name
-    raise GraspDiagramError(
-        f"no object instance '{instance}' in the scenario",
-        "use one of: " + ", ".join(o.instance or object_info(o.name).name for o in scenario.objects),
-    )
-
-
 def _connect(builder, source, station, names):
     for name in names:
         builder.Connect(source.GetOutputPort(name), station.GetInputPort(name))
@@ -89,7 +79,7 @@ def record_demonstration(
     """A scripted kinesthetic demonstration: frame the object from the hover pose, record the
     camera frame there, descend, grasp, lift, put it back, return. Returns the record (the
     hover and grasp poses measured in simulation)."""
-    model = _object_model(scenario, instance)
+    model = model_of_instance(scenario, instance)
     if X_OG is None:
         X_OG = object_info(model).X_OG_reference()
         if X_OG is None:
@@ -270,7 +260,7 @@ def attempt_grasp(
     """Starting at the demonstrated hover height and orientation with the camera above
     `start_xy` (default: the workspace centre), servo to the object with the trained network,
     replay the demonstrated grasp, lift, and judge it."""
-    model = _object_model(scenario, instance)
+    model = model_of_instance(scenario, instance)
     ws = scenario.placement.workspace
     xy = start_xy if start_xy is not None else (float(np.mean(ws.x)), float(np.mean(ws.y)))
     X_WHover = RigidTransform(demo.X_WHover)

@@ -15,7 +15,7 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.visualization import MeshcatPoseSliders
 
 from graspdiagram.errors import GraspDiagramError
-from graspdiagram.scenario import Scenario
+from graspdiagram.scenario import Scenario, model_of_instance
 from graspdiagram.station import make_station, ports
 from graspdiagram.store.records import Demonstration
 
@@ -103,7 +103,7 @@ def record_demonstration_interactive(
             meshcat.DeleteButton(name)
         meshcat.DeleteSlider(GRIPPER_SLIDER)
         sliders.Delete()
-    model = next(o.name for o in scenario.objects if (o.instance or o.name) == instance or o.name == instance)
+    model = model_of_instance(scenario, instance)
     return Demonstration(
         object_name=model, arm=scenario.arm, X_WHover=X_WHover.GetAsMatrix4(), X_WGrasp=X_WGrasp.GetAsMatrix4(),
         # Replays close with force (width 0), as the demonstrator's gripper did on the object.
