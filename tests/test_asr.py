@@ -112,3 +112,114 @@ def test_transcript_fields(recognizer):
     assert "hammer" in transcript.text.lower()
     assert transcript.seconds > 0 and 0.0 <= transcript.no_speech_prob <= 1.0
     assert all(isinstance(t, str) for t in transcript.alternatives)
+
+
+# ---- prompt copies, the torch decoder, command rescoring ------------------------------------------
+
+from graspdiagram.language.asr import COMMAND_PROMPT, copies_prompt  # noqa: E402
+
+
+def test_prompt_copies_are_recognised():
+    assert copies_prompt("Robot, learn this object.", COMMAND_PROMPT)
+    assert copies_prompt("robot learn this object please robot pick up the object", COMMAND_PROMPT)
+    assert copies_prompt("Grab it, please.", COMMAND_PROMPT)
+    assert not copies_prompt("Please robot, pick up the hammer.", COMMAND_PROMPT)
+    assert not copies_prompt("Robot, learn this object: stapler.", COMMAND_PROMPT)
+    assert not copies_prompt("Robot, learn this object.", "")
+
+
+def test_a_prompt_copy_falls_back_to_the_next_hypothesis_or_no_prompt(recognizer, monkeypatch):
+    """Whisper sometimes returns its own prompt for an unclear clip: that hypothesis is dropped;
+    when every one is a copy, the clip is decoded again without the prompt."""
+    clip = synthesize("robot, grab the spoon", "en-us", 160)
+    prompts = []
+    outputs = {COMMAND_PROMPT: (["Robot, learn this object.", "Robot, grab the spoon."], [-0.1, -0.3], 0.0)}
+
+    def fake_beam(encoded, tokenizer, initial_prompt, hotwords):
+        prompts.append(initial_prompt)
+        return outputs.get(initial_prompt, (["Robot, grab the spoon."], [-0.2], 0.0))
+
+    monkeypatch.setattr(recognizer, "_beam", fake_beam)
+    decoding = recognizer.decode(clip)
+    assert decoding.texts == ("Robot, grab the spoon.",) and decoding.dropped_prompt_copies == 1
+    assert prompts == [COMMAND_PROMPT]
+    outputs[COMMAND_PROMPT] = (["Robot, learn this object.", "Grab it, please."], [-0.1, -0.3], 0.0)
+    decoding = recognizer.decode(clip)
+    assert prompts[-2:] == [COMMAND_PROMPT, ""] and decoding.texts == ("Robot, grab the spoon.",)
+    assert recognizer.transcribe(clip).text == "Robot, grab the spoon."
+
+
+@needs_espeak
+def test_torch_decoder_follows_ctranslate2(recognizer):
+    """The re-implemented decoder, teacher forced along CTranslate2's greedy transcript, predicts
+    the same next token almost everywhere, and finds that transcript likely."""
+    import numpy as np
+
+    from graspdiagram.language.whisper_decoder import WhisperTextDecoder
+
+    model = recognizer.load()
+    tok = recognizer.tokenizer()
+    from faster_whisper.audio import pad_or_trim
+
+    clip = synthesize("please robot, pick up the screwdriver", "en-gb", 160)
+    encoded = model.encode(pad_or_trim(model.feature_extractor(clip.samples)))
+    prompt = tok.sot_sequence + [tok.no_timestamps]
+    greedy = list(model.model.generate(encoded, [prompt], beam_size=1)[0].sequences_ids[0]) + [tok.eot]
+    decoder = WhisperTextDecoder(recognizer.model_dir)
+    state = decoder.prepare(np.asarray(encoded), prompt)
+    agree = 0
+    for token in greedy:
+        agree += int(int(state.last_logprobs.argmax()) == token)
+        state = decoder.extend(state, [token])
+    assert agree >= 0.9 * len(greedy), (agree, len(greedy))
+    assert state.prefix_score / len(greedy) > -0.7  # mean log-probability per token
+    other = tok.encode(" Please robot, pick up the hammer.") + [tok.eot]
+    scores = decoder.score(decoder.prepare(np.asarray(encoded), prompt), [greedy, other])
+    assert abs(scores[0] - state.prefix_score) < 0.15 and scores[0] > scores[1] + 3
+
+
+@pytest.fixture(scope="module")
+def command_recognizer(recognizer):
+    from graspdiagram.language.rescore import CommandRecognizer
+
+    return CommandRecognizer(recognizer).load()
+
+
+@needs_espeak
+@pytest.mark.parametrize("text,voice,expected", [
+    ("please pick up the jug", "en-us", "jug"), ("could you grab the pan?", "en-us", "pan"),
+    ("hand me the pen", "en-gb", "pen"), ("grab the cup please", "en-gb", "cup"),
+])
+def test_rescoring_tells_confusable_store_names_apart(command_recognizer, text, voice, expected):
+    from graspdiagram.language.interpret import interpret_transcript
+    from graspdiagram.language.semantic import default_encoder
+
+    names = ["cup", "cap", "mug", "jug", "pen", "pan", "screwdriver"]
+    encoder = default_encoder()
+    transcript = command_recognizer.transcribe(synthesize(text, voice, 160), hotwords=names)
+    result = interpret_transcript(transcript, names, encoder.encode(names), encoder=encoder)
+    assert transcript.rescored and (result.intent, result.match, result.ok) == ("pick", expected, True), transcript
+
+
+@needs_espeak
+def test_rescoring_keeps_an_unknown_object_unknown(command_recognizer):
+    """A pick of something the store does not hold must not be forced onto a stored name."""
+    from graspdiagram.language.interpret import interpret_transcript
+    from graspdiagram.language.semantic import default_encoder
+
+    names = ["cup", "cap", "mug", "screwdriver", "water bottle"]
+    encoder = default_encoder()
+    transcript = command_recognizer.transcribe(synthesize("please pick up the laptop", "en-us", 160), names)
+    result = interpret_transcript(transcript, names, encoder.encode(names), encoder=encoder)
+    assert (result.intent, result.object, result.match, result.ok) == ("pick", "laptop", None, False)
+
+
+def test_command_slots_and_spans():
+    from graspdiagram.language.rescore import command_slots, phrase_span, spelling_similarity
+
+    text = "Please remember, not hand phone."
+    slots = command_slots(text)
+    assert [(s.prefix, s.suffix) for s in slots] == [("Please remember,", "."), ("Please remember the", ".")]
+    assert phrase_span("Hand me the Red, mug please", "red mug") == (12, 20)
+    assert command_slots("What a nice day.") == []
+    assert spelling_similarity("hand rush", "hair brush") > spelling_similarity("hand rush", "stapler")

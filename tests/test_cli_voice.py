@@ -57,7 +57,8 @@ def test_hear_json_against_a_store(tmp_path, store_path, capsys):
                     "please robot, pick up the screwdriver"], check=True)
     assert main(["hear", str(wav), "--json", "--store", str(store_path)]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert {"text", "intent", "object", "match", "similarity"} <= set(report)
+    assert {"text", "intent", "object", "match", "similarity", "heard", "rescored"} <= set(report)
+    assert report["rescored"] is True
     assert (report["intent"], report["object"], report["match"]) == ("pick", "screwdriver", "screwdriver")
     assert report["similarity"] > 0.9 and report["ok"] is True
 
@@ -139,3 +140,31 @@ def test_objects_on_a_foreign_file_is_a_clear_error(tmp_path, capsys):
     err = capsys.readouterr().err
     assert str(foreign) in err and "not an SQLite database" in err
     assert foreign.read_bytes() == b"JFIF" * 100
+
+
+def test_bench_sets_are_disjoint_and_outcomes_are_counted():
+    from graspdiagram.bench import voice as bench
+    from graspdiagram.language.interpret import Interpretation
+
+    dev, main_set = bench.dev_config(), bench.VoiceBenchConfig()
+    assert not set(dev.known_objects + dev.new_objects) & set(main_set.known_objects + main_set.new_objects)
+    assert not set(dev.pick_templates + dev.learn_templates) & set(main_set.pick_templates + main_set.learn_templates)
+    assert not set(dev.voices) & set(main_set.voices) and not set(dev.speeds_wpm) & set(main_set.speeds_wpm)
+    assert dev.seed != main_set.seed
+    commands = bench.make_commands(dev)
+    assert len(commands) == 4 * 2 * 3 * 10 and {c.intent for c in commands} == {"pick", "learn"}
+
+    pick = bench.SpokenCommand("pick up the fork", "pick", "fork", "en-us", 150, None)
+    assert bench.outcome(pick, Interpretation(intent="pick", object="fork", match="fork", ok=True)) == "right"
+    assert bench.outcome(pick, Interpretation(intent="pick", object="phone", match="phone", ok=True)) == "wrong"
+    assert bench.outcome(pick, Interpretation(intent="pick", object="fork", ok=False)) == "refused"
+    learn = bench.SpokenCommand("learn the hair brush", "learn", "hair brush", "en-us", 150, None)
+    assert bench.outcome(learn, Interpretation(intent="learn", object="hairbrush", ok=True)) == "right"
+    assert bench.outcome(learn, Interpretation(intent="learn", object="hand rush", ok=True)) == "wrong"
+
+    rows = [dict(voice="en-us", wpm=150, snr_db=None, intent="pick", got_intent="pick", right=r == "right",
+                 outcome=r, latency_s=0.5, clip_s=2.0) for r in ("right", "right", "refused", "wrong")]
+    config = bench.VoiceBenchConfig(voices=("en-us",), speeds_wpm=(150,), snr_db=(None,))
+    report = bench.summarize(config, rows, "test")
+    assert (report["accuracy"], report["refused_rate"], report["wrong_action_rate"]) == (0.5, 0.25, 0.25)
+    assert report["table"][0]["n"] == 4 and "refused" in bench.format_table(report)

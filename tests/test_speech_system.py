@@ -160,10 +160,10 @@ def test_diagram_with_the_hotwords_loop_simulates(store):
 
 @pytest.mark.skipif(espeak_path() is None, reason="espeak-ng is not installed (apt-get install espeak-ng)")
 def test_real_whisper_in_the_diagram(store):
-    from graspdiagram.language.asr import WhisperRecognizer
+    from graspdiagram.language.rescore import CommandRecognizer
 
     builder = DiagramBuilder()
-    speech = builder.AddSystem(SpeechRecognizer(WhisperRecognizer()))
+    speech = builder.AddSystem(SpeechRecognizer(CommandRecognizer()))
     interpreter = builder.AddSystem(CommandInterpreter(store.name_embeddings))
     builder.Connect(speech.GetOutputPort("transcript"), interpreter.GetInputPort("transcript"))
     builder.Connect(interpreter.GetOutputPort("known_names"), speech.GetInputPort("hotwords"))
@@ -176,3 +176,23 @@ def test_real_whisper_in_the_diagram(store):
     simulator.AdvanceTo(0.1)
     got = interpreter.GetOutputPort("command").Eval(interpreter.GetMyContextFromRoot(context))
     assert (got.intent, got.match, got.ok) == ("pick", "screwdriver", True), got
+
+
+def test_an_ambiguous_rescored_transcript_moves_nothing(store):
+    """A rescoring recognizer that cannot tell two stored names apart marks the transcript
+    ambiguous: the command is refused with both names, rather than picking either."""
+    system = CommandInterpreter(store.name_embeddings)
+    context = system.CreateDefaultContext()
+    port = system.GetInputPort("transcript")
+    port.FixValue(context, AbstractValue.Make(Transcript("Pick up the spoon.", sequence=1, rescored=True,
+                                                         ambiguous=("spoon", "toy"))))
+    _update(system, context)
+    got = system.GetOutputPort("command").Eval(context)
+    assert (got.intent, got.object, got.ok, got.match) == ("pick", "spoon", False, None)
+    assert "'spoon' or 'toy'" in got.message
+    # A rescored transcript is final: its runners-up are not tried.
+    port.FixValue(context, AbstractValue.Make(Transcript("Pick up the laptop.", sequence=2, rescored=True,
+                                                         alternatives=("Pick up the toy.",))))
+    _update(system, context)
+    got = system.GetOutputPort("command").Eval(context)
+    assert not got.ok and got.match is None and "unknown object 'laptop'" in got.message

@@ -2,12 +2,14 @@
 
 Across voices x speeds x noise, a command is right when both its intent and its object are
 right: a pick must match the stored name it was said with, a learn must carry the spoken
-name (compared without case, spaces and hyphens). Latency is measured from the end of the
-audio (the whole clip in memory) to the interpreted command: recognition + parse + match.
+name (compared without case, spaces and hyphens). Every other answer is either *refused*
+(nothing happens: unknown intent, unknown or uncertain object) or a *wrong action* (the robot
+would pick another object or learn the object under a wrong name); both rates are reported.
+Latency is measured from the end of the audio (the whole clip in memory) to the interpreted
+command: recognition + rescoring + parse + match.
 
-The object names, phrasings, voices and noise levels here are the benchmark's own. The
-recognizer's prompt was chosen on a separate development set (other objects, phrasings and
-voices: en-gb-scotland, en-us+m3 at 160/205 wpm), never on these.
+Two disjoint command sets: "bench" (the reported one) and "dev" (other object names,
+phrasings, voices, speeds and seed) on which every choice of the recognizer was made.
 """
 
 from __future__ import annotations
@@ -45,6 +47,30 @@ LEARN_TEMPLATES = (
     "remember the {}", "please learn the {}",
 )
 
+# The development set: nothing in common with the above but the kind of task. Its new names
+# mix ones in the recognizer's object vocabulary with ones that are not (ukulele, kazoo, ...),
+# and its store holds confusable pairs (mug / jug).
+DEV_KNOWN_OBJECTS = (
+    "fork", "cereal box", "green apple", "phone", "sunglasses", "pepper grinder", "soda can",
+    "baseball", "chopsticks", "measuring cup", "ladle", "padlock", "power drill", "mug", "jug",
+    "kettlebell",
+)
+DEV_NEW_OBJECTS = (
+    "whisk", "spatula", "headphones", "bottle opener", "soap dish", "light bulb", "tissue box",
+    "hair brush", "wallet", "candle", "thermos", "clothes peg", "cutting board", "tea kettle",
+    "ukulele", "kazoo", "harmonica", "snow globe", "metronome",
+)
+DEV_PICK_TEMPLATES = (
+    "robot, please fetch the {}", "pick up the {} please", "could you grab the {} for me?",
+    "give me the {}", "I need the {}", "robot, lift the {}", "hey robot, can you pass me the {}?",
+    "would you pick up the {}", "get the {}", "grasp the {}, robot",
+)
+DEV_LEARN_TEMPLATES = (
+    "robot, remember this {}", "learn this object: {}", "this object is called {a} {}",
+    "robot, memorize the {}", "here is {a} {}, learn it", "please remember the {}",
+    "new object: {}", "okay robot, learn the {}",
+)
+
 
 @dataclass(frozen=True)
 class SpokenCommand:
@@ -70,7 +96,19 @@ class VoiceBenchConfig:
     new_objects: tuple[str, ...] = NEW_OBJECTS
     pick_templates: tuple[str, ...] = PICK_TEMPLATES
     learn_templates: tuple[str, ...] = LEARN_TEMPLATES
+    name: str = "bench"
+    rescore: bool = True  # False: the free beam search alone (for comparison)
     extra: dict = field(default_factory=dict)
+
+
+def dev_config(**overrides) -> VoiceBenchConfig:
+    """The development set (see DEV_*): other voices, speeds, seed, names and phrasings."""
+    values = dict(voices=("en-us+m3", "en-gb-x-rp", "en+f2", "en-gb-scotland"), speeds_wpm=(150, 200),
+                  commands_per_condition=10, seed=100, known_objects=DEV_KNOWN_OBJECTS,
+                  new_objects=DEV_NEW_OBJECTS, pick_templates=DEV_PICK_TEMPLATES,
+                  learn_templates=DEV_LEARN_TEMPLATES, name="dev")
+    values.update(overrides)
+    return VoiceBenchConfig(**values)
 
 
 # ---- synthesis --------------------------------------------------------------------------------
@@ -153,60 +191,82 @@ def command_is_right(command: SpokenCommand, result) -> bool:
 # ---- the benchmark ----------------------------------------------------------------------------
 
 
-def run_voice_bench(config: VoiceBenchConfig = VoiceBenchConfig(), progress: bool = True) -> dict:
+def outcome(command: SpokenCommand, result) -> str:
+    """"right", "refused" (nothing would happen) or "wrong" (the robot would do something else)."""
+    if command_is_right(command, result):
+        return "right"
+    return "wrong" if result.ok else "refused"
+
+
+def make_recognizer(config: VoiceBenchConfig):
+    from graspdiagram.language.asr import WhisperConfig, WhisperRecognizer
+    from graspdiagram.language.rescore import CommandRecognizer
+
+    whisper = WhisperRecognizer(WhisperConfig(model_dir=config.model_dir))
+    return CommandRecognizer(whisper).load() if config.rescore else whisper
+
+
+def run_voice_bench(config: VoiceBenchConfig = VoiceBenchConfig(), progress: bool = True,
+                    recognizer=None) -> dict:
     from tqdm import tqdm
 
-    from graspdiagram.language.asr import WhisperConfig, WhisperRecognizer
-    from graspdiagram.language.interpret import interpret_hypotheses
+    from graspdiagram.language.interpret import interpret_transcript
     from graspdiagram.language.semantic import default_encoder
 
-    recognizer = WhisperRecognizer(WhisperConfig(model_dir=config.model_dir))
+    recognizer = recognizer or make_recognizer(config)
     encoder = default_encoder()
     names = list(config.known_objects)
     embeddings = encoder.encode(names)  # what registration stores
-    recognizer.load()
+    if hasattr(recognizer, "load"):
+        recognizer.load()
 
     commands = make_commands(config)
     rng = np.random.default_rng(config.seed + 1)
     # Warm-up (first-call allocations), not counted.
     warm = synthesize("robot, pick up the box", config.voices[0], 175)
-    interpret_hypotheses([recognizer.transcribe(warm, names).text], names, embeddings, encoder=encoder)
+    interpret_transcript(recognizer.transcribe(warm, names), names, embeddings, encoder=encoder)
 
     rows = []
-    for command in tqdm(commands, desc="voice bench", disable=not progress, unit="clip"):
+    for command in tqdm(commands, desc=f"voice bench ({config.name})", disable=not progress, unit="clip"):
         clip = synthesize(command.text, command.voice, command.wpm)
         if command.snr_db is not None:
             clip = add_noise(clip, command.snr_db, rng)
         start = time.perf_counter()  # the clip has ended and is in memory
         transcript = recognizer.transcribe(clip, hotwords=names)
-        result = interpret_hypotheses([transcript.text, *transcript.alternatives], names, embeddings,
-                                      threshold=config.threshold, encoder=encoder)
+        result = interpret_transcript(transcript, names, embeddings, threshold=config.threshold, encoder=encoder)
         latency = time.perf_counter() - start
-        rows.append(dict(**asdict(command), transcript=transcript.text, understood=result.text,
-                         alternatives=list(transcript.alternatives), got_intent=result.intent,
-                         got_object=result.object, got_match=result.match,
-                         similarity=result.similarity, right=command_is_right(command, result),
-                         latency_s=latency, clip_s=clip.seconds))
-    return summarize(config, rows, recognizer.name)
+        rows.append(dict(**asdict(command), transcript=transcript.heard or transcript.text,
+                         understood=result.text, alternatives=list(transcript.alternatives),
+                         ambiguous=list(transcript.ambiguous), got_intent=result.intent,
+                         got_object=result.object, got_match=result.match, similarity=result.similarity,
+                         message=result.message, right=command_is_right(command, result),
+                         outcome=outcome(command, result), latency_s=latency, clip_s=clip.seconds))
+    return summarize(config, rows, getattr(recognizer, "name", type(recognizer).__name__))
+
+
+def _rates(rows: list[dict]) -> dict:
+    n = len(rows)
+    count = lambda what: sum(r["outcome"] == what for r in rows)  # noqa: E731
+    return dict(n=n, right=count("right"), accuracy=_ratio(count("right"), n),
+                refused_rate=_ratio(count("refused"), n), wrong_action_rate=_ratio(count("wrong"), n))
 
 
 def summarize(config: VoiceBenchConfig, rows: list[dict], recognizer_name: str) -> dict:
     table = []
     for voice, wpm, snr in itertools.product(config.voices, config.speeds_wpm, config.snr_db):
         cell = [r for r in rows if (r["voice"], r["wpm"], r["snr_db"]) == (voice, wpm, snr)]
-        table.append(dict(voice=voice, wpm=wpm, noise="clean" if snr is None else f"{snr:g} dB SNR",
-                          n=len(cell), right=sum(r["right"] for r in cell),
-                          accuracy=_ratio(sum(r["right"] for r in cell), len(cell)),
+        table.append(dict(voice=voice, wpm=wpm, noise=_noise(snr), **_rates(cell),
                           intent_accuracy=_ratio(sum(r["got_intent"] == r["intent"] for r in cell), len(cell))))
     latencies = np.array([r["latency_s"] for r in rows])
     two_s = np.array([r["latency_s"] for r in rows if 1.5 <= r["clip_s"] <= 2.5])
     return {
+        "set": config.name,
         "recognizer": recognizer_name,
         "config": {k: v for k, v in asdict(config).items() if k != "extra"},
-        "n": len(rows),
-        "accuracy": _ratio(sum(r["right"] for r in rows), len(rows)),
+        **_rates(rows),
         "accuracy_by_intent": {i: _ratio(sum(r["right"] for r in rows if r["intent"] == i),
                                          sum(r["intent"] == i for r in rows)) for i in ("pick", "learn")},
+        "by_noise": {_noise(snr): _rates([r for r in rows if r["snr_db"] == snr]) for snr in config.snr_db},
         "table": table,
         "latency_s": {
             "median": float(np.median(latencies)) if len(latencies) else None,
@@ -220,22 +280,31 @@ def summarize(config: VoiceBenchConfig, rows: list[dict], recognizer_name: str) 
     }
 
 
+def _noise(snr: float | None) -> str:
+    return "clean" if snr is None else f"{snr:g} dB SNR"
+
+
 def _ratio(a: int, b: int) -> float | None:
     return round(a / b, 4) if b else None
 
 
 def format_table(report: dict) -> str:
-    lines = [f"{'voice':<12} {'wpm':>4} {'noise':<12} {'n':>3} {'right':>5} {'accuracy':>8}"]
+    lines = [f"set {report['set']}, recognizer {report['recognizer']}",
+             f"{'voice':<15} {'wpm':>4} {'noise':<10} {'n':>3} {'right':>5} {'accuracy':>8} {'refused':>8} {'wrong':>6}"]
     for row in report["table"]:
-        lines.append(f"{row['voice']:<12} {row['wpm']:>4} {row['noise']:<12} {row['n']:>3} "
-                     f"{row['right']:>5} {row['accuracy']:>8.3f}")
+        lines.append(f"{row['voice']:<15} {row['wpm']:>4} {row['noise']:<10} {row['n']:>3} {row['right']:>5} "
+                     f"{row['accuracy']:>8.3f} {row['refused_rate']:>8.3f} {row['wrong_action_rate']:>6.3f}")
+    for noise, r in report["by_noise"].items():
+        lines.append(f"{'all':<15} {'':>4} {noise:<10} {r['n']:>3} {r['right']:>5} {r['accuracy']:>8.3f} "
+                     f"{r['refused_rate']:>8.3f} {r['wrong_action_rate']:>6.3f}")
     lat = report["latency_s"]
     lines.append(f"overall accuracy {report['accuracy']:.3f} over {report['n']} clips "
-                 f"(pick {report['accuracy_by_intent']['pick']}, learn {report['accuracy_by_intent']['learn']})")
+                 f"(pick {report['accuracy_by_intent']['pick']}, learn {report['accuracy_by_intent']['learn']}); "
+                 f"refused {report['refused_rate']:.3f}, wrong action {report['wrong_action_rate']:.3f}")
     lines.append(f"latency median {lat['median']:.3f} s (p90 {lat['p90']:.3f} s); "
                  f"median on 1.5-2.5 s clips {lat['median_2s_clips']} s (n={lat['n_2s_clips']})")
     return "\n".join(lines)
 
 
-__all__ = ["VoiceBenchConfig", "SpokenCommand", "synthesize", "add_noise", "make_commands",
-           "run_voice_bench", "format_table", "command_is_right", "espeak_path", "TARGET_RATE"]
+__all__ = ["VoiceBenchConfig", "SpokenCommand", "dev_config", "synthesize", "add_noise", "make_commands",
+           "run_voice_bench", "format_table", "command_is_right", "outcome", "espeak_path", "TARGET_RATE"]

@@ -1,5 +1,184 @@
-"""Sub-commands: not yet written."""
+"""CP-CVV sub-commands: `data synth`, `data render`, `train cpcvv`, `bench cpcvv`.
+
+Heavy imports (torch, pydrake) happen inside the handlers so `graspdiagram --help` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def _group(sub, name: str, help_text: str):
+    """The sub-parsers of top-level command `name`, shared with other modules that add to it."""
+    parser = sub.choices.get(name)
+    if parser is None:
+        parser = sub.add_parser(name, help=help_text)
+        return parser.add_subparsers(dest=f"{name}_what", required=True, metavar="WHAT")
+    for action in parser._actions:  # another module made it first: add beside its entries
+        if isinstance(action, argparse._SubParsersAction):
+            return action
+    return parser.add_subparsers(dest=f"{name}_what", required=True, metavar="WHAT")
 
 
 def register(sub, bench_sub) -> None:
-    """Adds nothing yet."""
+    data = _group(sub, "data", "make training/evaluation images (FSS-1000 layout)")
+
+    p = data.add_parser("synth", help="procedural object classes rendered with Drake")
+    p.add_argument("--out", required=True, type=Path, help="output folder ROOT (ROOT/<class>/<n>.jpg + .png)")
+    p.add_argument("--classes", type=int, default=1000)
+    p.add_argument("--images", type=int, default=10, help="images per class")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--size", type=int, default=160, help="image size in pixels")
+    p.set_defaults(func=_data_synth)
+
+    p = data.add_parser("render", help="render a folder of URDF/SDF/OBJ models")
+    p.add_argument("--models", required=True, type=Path, help="folder searched for .urdf/.sdf/.obj")
+    p.add_argument("--out", required=True, type=Path)
+    p.add_argument("--images", type=int, default=10)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--size", type=int, default=160)
+    p.add_argument("--limit", type=int, default=0, help="render only the first N models (0: all)")
+    p.set_defaults(func=_data_render)
+
+    train = _group(sub, "train", "train networks")
+    p = train.add_parser("cpcvv", help="k Siamese nets on disjoint validation slots (CP-CVV)")
+    p.add_argument("--data", required=True, type=Path, help="FSS-1000-layout folder")
+    p.add_argument("--k", type=int, default=5, help="number of slots / nets")
+    p.add_argument("--backbone", default="efficientnet_lite0",
+                   help="efficientnet_lite0 (default, ImageNet weights from the installed package) "
+                        "or convnext_small (torchvision)")
+    p.add_argument("--backbone-weights", type=Path, default=None,
+                   help="state-dict file for the backbone (needed for pretrained convnext_small)")
+    p.add_argument("--out", required=True, type=Path, help="folder for weights, card and curves")
+    p.add_argument("--epochs", type=int, default=None)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--split-seed", type=int, default=0, help="seed of the train/test class split")
+    p.add_argument("--test-fraction", type=float, default=0.1, help="share of classes held out for testing")
+    p.add_argument("--device", default="auto", help="auto, cpu or cuda")
+    p.add_argument("--quick", action="store_true", help="small, fast configuration (tests, smoke runs)")
+    p.set_defaults(func=_train_cpcvv)
+
+    p = bench_sub.add_parser("cpcvv", help="one-shot C-way accuracy and matching speed")
+    p.add_argument("--data", required=True, type=Path)
+    p.add_argument("--ways", type=int, default=15)
+    p.add_argument("--weights", type=Path, default=None, help="trained folder (default: the shipped models/cpcvv)")
+    p.add_argument("--json", required=True, type=Path)
+    p.add_argument("--episodes", type=int, default=0, help="0: every image of every class is a query once")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--all-classes", action="store_true",
+                   help="use every class, even ones the weights were trained on (not an honest test)")
+    p.set_defaults(func=_bench_cpcvv)
+
+
+def _data_synth(args) -> int:
+    from graspdiagram.data.render import RenderConfig
+    from graspdiagram.data.synth_classes import synthesize_dataset
+
+    _check_positive(classes=args.classes, images=args.images, size=args.size)
+    report = synthesize_dataset(args.out, args.classes, args.images, args.seed,
+                                RenderConfig(image_size=args.size),
+                                command=f"graspdiagram data synth --out {args.out} --classes {args.classes} "
+                                        f"--images {args.images} --seed {args.seed} --size {args.size}")
+    return _print_render_report(report, args.out)
+
+
+def _data_render(args) -> int:
+    from graspdiagram.data.render import RenderConfig, discover_models, render_models
+
+    _check_positive(images=args.images, size=args.size)
+    models = discover_models(args.models)
+    if args.limit:
+        models = models[: args.limit]
+    cfg = RenderConfig(image_size=args.size, images_per_model=args.images, seed=args.seed)
+    command = (f"graspdiagram data render --models {args.models} --out {args.out} "
+               f"--images {args.images} --seed {args.seed} --size {args.size}"
+               + (f" --limit {args.limit}" if args.limit else ""))
+    report = render_models(models, args.models, args.out, cfg, manifest_extra={"command": command})
+    return _print_render_report(report, args.out)
+
+
+def _print_render_report(report, out) -> int:
+    print(f"rendered {len(report.rendered)} classes, kept {len(report.reused)} complete ones, "
+          f"skipped {len(report.skipped)} in {report.seconds:.0f} s -> {out}")
+    for name, why in list(report.skipped.items())[:20]:
+        print(f"  skipped {name}: {why}")
+    return 0 if (report.rendered or report.reused) else 2
+
+
+def _check_positive(**values) -> None:
+    from graspdiagram.errors import GraspDiagramError
+
+    for name, v in values.items():
+        if v <= 0:
+            raise GraspDiagramError(f"--{name} must be positive, got {v}", f"pass --{name} 1 or more")
+
+
+def _train_cpcvv(args) -> int:
+    from graspdiagram.errors import GraspDiagramError
+    from graspdiagram.learning.cpcvv.backbones import BACKBONE_NAMES
+
+    if args.backbone not in BACKBONE_NAMES:
+        raise GraspDiagramError(f"unknown backbone {args.backbone!r}",
+                                f"choose --backbone from {', '.join(BACKBONE_NAMES)}")
+    if args.k < 2:
+        raise GraspDiagramError(f"--k {args.k}: CP-CVV needs at least 2 slots", "pass --k 2 or more")
+    from graspdiagram.learning.cpcvv.train import TrainConfig, train_cpcvv
+
+    cfg = TrainConfig.quick() if args.quick else TrainConfig()
+    cfg.k = args.k
+    cfg.backbone = args.backbone
+    cfg.backbone_weights = str(args.backbone_weights) if args.backbone_weights else None
+    cfg.seed = args.seed
+    cfg.split_seed = args.split_seed
+    cfg.test_fraction = args.test_fraction
+    cfg.device = args.device
+    if args.epochs is not None:
+        cfg.epochs = args.epochs
+    card = train_cpcvv(args.data, args.out, cfg, command=_train_command(args))
+    print(json.dumps(card["validation"], indent=1))
+    return 0
+
+
+def _bench_cpcvv(args) -> int:
+    from graspdiagram.bench.cpcvv import BenchConfig, run_bench
+
+    cfg = BenchConfig(ways=args.ways, episodes=args.episodes, seed=args.seed,
+                      include_training_classes=args.all_classes)
+    result = run_bench(args.data, args.weights, cfg)
+    result["command"] = _bench_command(args)
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    tmp = args.json.with_suffix(args.json.suffix + ".tmp")
+    tmp.write_text(json.dumps(result, indent=1))
+    tmp.replace(args.json)
+    summary = {k: result.get(k) for k in ("classes", "queries", "ways", "accuracy_single",
+                                      "accuracy_soft", "accuracy_hard", "ms_per_query", "ms_match_10x15")}
+    print(json.dumps(summary, indent=1))
+    return 0
+
+
+def _train_command(args) -> str:
+    """The command as parsed, every option spelled out (what the card records)."""
+    parts = ["graspdiagram train cpcvv", f"--data {args.data}", f"--k {args.k}",
+             f"--backbone {args.backbone}", f"--out {args.out}", f"--seed {args.seed}",
+             f"--split-seed {args.split_seed}", f"--test-fraction {args.test_fraction}"]
+    if args.backbone_weights:
+        parts.append(f"--backbone-weights {args.backbone_weights}")
+    if args.epochs is not None:
+        parts.append(f"--epochs {args.epochs}")
+    if args.quick:
+        parts.append("--quick")
+    return " ".join(parts)
+
+
+def _bench_command(args) -> str:
+    parts = ["graspdiagram bench cpcvv", f"--data {args.data}", f"--ways {args.ways}",
+             f"--json {args.json}", f"--seed {args.seed}"]
+    if args.weights:
+        parts.append(f"--weights {args.weights}")
+    if args.episodes:
+        parts.append(f"--episodes {args.episodes}")
+    if args.all_classes:
+        parts.append("--all-classes")
+    return " ".join(parts)

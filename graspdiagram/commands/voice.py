@@ -1,7 +1,9 @@
 """`graspdiagram hear FILE` (or `--mic SECONDS`) and `graspdiagram bench voice`.
 
-hear: transcript, intent, object phrase and, against a store, the learned object it means.
-bench voice: espeak-ng commands across voices, speeds and noise -> accuracy table + latency.
+hear: transcript, intent, object phrase and, against a store, the learned object it means
+(Whisper's n-best rescored as commands, graspdiagram.language.rescore; --no-rescore: free text).
+bench voice: espeak-ng commands across voices, speeds and noise -> accuracy, refused and
+wrong-action rates + latency; `--set dev` is the development set the settings were chosen on.
 Heavy imports (faster_whisper, torch) happen inside the functions: `--help` stays fast.
 """
 
@@ -23,20 +25,27 @@ def register(sub, bench_sub) -> None:
     hear.add_argument("--mic", type=float, metavar="SECONDS", help="record this long from the microphone instead")
     hear.add_argument("--json", action="store_true", help="print one JSON object")
     hear.add_argument("--store", help="object store to match against (default: the default store, if it exists)")
-    hear.add_argument("--model", metavar="DIR", help="faster-whisper model folder (default: tiny.en)")
+    hear.add_argument("--model", metavar="DIR",
+                      help="faster-whisper model folder, e.g. Whisper base (default: tiny.en)")
     hear.add_argument("--threshold", type=float, default=0.6, help="cosine similarity to accept a match (0.6)")
+    hear.add_argument("--no-rescore", action="store_true",
+                      help="take Whisper's free transcript as it is (no rescoring of command candidates)")
     hear.set_defaults(func=run_hear)
 
     bench = bench_sub.add_parser("voice", help="spoken-command accuracy and latency (espeak-ng speech)")
     bench.add_argument("--json", metavar="PATH", required=True, help="where to write the report")
-    bench.add_argument("--voices", nargs="+", default=["en-us", "en-gb+f3"], help="espeak-ng voices")
-    bench.add_argument("--speeds", nargs="+", type=int, default=[140, 190], help="words per minute")
+    bench.add_argument("--set", choices=("bench", "dev"), default="bench",
+                       help="command set: 'bench' (reported) or 'dev' (other names, phrasings, voices; "
+                            "where the recognizer's settings were chosen)")
+    bench.add_argument("--voices", nargs="+", help="espeak-ng voices (default: the set's)")
+    bench.add_argument("--speeds", nargs="+", type=int, help="words per minute (default: the set's)")
     bench.add_argument("--snr", nargs="+", default=["clean", "20", "10"],
                        help="noise conditions: 'clean' or an SNR in dB (white noise)")
-    bench.add_argument("--per-condition", type=int, default=16, help="commands per voice x speed x noise")
-    bench.add_argument("--seed", type=int, default=0)
+    bench.add_argument("--per-condition", type=int, help="commands per voice x speed x noise (default: the set's)")
+    bench.add_argument("--seed", type=int, help="default: the set's (bench 0, dev 100)")
     bench.add_argument("--model", metavar="DIR", help="faster-whisper model folder (default: tiny.en)")
     bench.add_argument("--threshold", type=float, default=0.6)
+    bench.add_argument("--no-rescore", action="store_true", help="the free beam search alone, for comparison")
     bench.set_defaults(func=run_bench_voice)
 
 
@@ -55,13 +64,16 @@ def run_hear(args: argparse.Namespace) -> int:
     from graspdiagram.errors import AudioError
     from graspdiagram.language import audio
     from graspdiagram.language.asr import WhisperConfig, WhisperRecognizer
-    from graspdiagram.language.interpret import interpret_hypotheses
+    from graspdiagram.language.interpret import interpret_transcript
+    from graspdiagram.language.rescore import CommandRecognizer
     from graspdiagram.language.semantic import default_encoder
 
     if (args.file is None) == (args.mic is None):
         raise AudioError("give either an audio FILE or --mic SECONDS", "e.g. graspdiagram hear command.wav")
     clip = audio.load_audio(args.file) if args.file else audio.record_microphone(args.mic)
     recognizer = WhisperRecognizer(WhisperConfig(model_dir=args.model))
+    if not args.no_rescore:
+        recognizer = CommandRecognizer(recognizer)
     store = _store_for(args.store)
     names, embeddings, encoder = [], None, None
     if store is not None:
@@ -71,11 +83,13 @@ def run_hear(args: argparse.Namespace) -> int:
     transcript = recognizer.transcribe(clip, hotwords=names)
     import numpy as np
 
-    result = interpret_hypotheses([transcript.text, *transcript.alternatives], names,
+    result = interpret_transcript(transcript, names,
                                   embeddings if embeddings is not None else np.zeros((0, 0), np.float32),
                                   threshold=args.threshold, encoder=encoder)
+    heard = transcript.heard or transcript.text
     report = {
-        **result.as_dict(), "heard": transcript.text, "alternatives": list(transcript.alternatives),
+        **result.as_dict(), "heard": heard, "alternatives": list(transcript.alternatives),
+        "rescored": transcript.rescored, "ambiguous": list(transcript.ambiguous),
         "recognizer": recognizer.name, "recognition_s": round(transcript.seconds, 3),
         "clip_s": round(clip.seconds, 3), "store": None if store is None else str(store.path),
     }
@@ -83,9 +97,10 @@ def run_hear(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report, indent=1))
         return 0
-    print(f"heard:      {transcript.text!r}  ({transcript.seconds:.2f} s for {clip.seconds:.1f} s of audio)")
-    if result.text != transcript.text:
-        print(f"understood: {result.text!r}  (a near-equal hypothesis)")
+    print(f"heard:      {heard!r}  ({transcript.seconds:.2f} s for {clip.seconds:.1f} s of audio)")
+    if result.text != heard:
+        how = "rescored as a command" if transcript.rescored else "a near-equal hypothesis"
+        print(f"understood: {result.text!r}  ({how})")
     print(f"intent:     {result.intent}")
     print(f"object:     {result.object or '-'}")
     if store is None:
@@ -94,6 +109,8 @@ def run_hear(args: argparse.Namespace) -> int:
         print(f"match:      {result.match} (similarity {result.similarity:.2f})")
     else:
         print("match:      -")
+    if transcript.ambiguous:
+        print(f"unsure:     {' or '.join(transcript.ambiguous)}")
     if result.message:
         print(f"note:       {result.message}")
     return 0
@@ -104,16 +121,19 @@ def _snr(value: str) -> float | None:
 
 
 def run_bench_voice(args: argparse.Namespace) -> int:
-    from graspdiagram.bench.voice import VoiceBenchConfig, espeak_path, format_table, run_voice_bench
+    from graspdiagram.bench.voice import VoiceBenchConfig, dev_config, espeak_path, format_table, run_voice_bench
     from graspdiagram.errors import AudioError
 
     if espeak_path() is None:
         raise AudioError("espeak-ng is not installed; the voice benchmark synthesises its commands with it",
                          "apt-get install espeak-ng (make system-deps)")
-    config = VoiceBenchConfig(voices=tuple(args.voices), speeds_wpm=tuple(args.speeds),
-                              snr_db=tuple(_snr(s) for s in args.snr),
-                              commands_per_condition=args.per_condition, seed=args.seed,
-                              model_dir=args.model, threshold=args.threshold)
+    given = dict(voices=tuple(args.voices) if args.voices else None,
+                 speeds_wpm=tuple(args.speeds) if args.speeds else None,
+                 commands_per_condition=args.per_condition, seed=args.seed)
+    overrides = dict({k: v for k, v in given.items() if v is not None},
+                     snr_db=tuple(_snr(s) for s in args.snr), model_dir=args.model, threshold=args.threshold,
+                     rescore=not args.no_rescore)
+    config = dev_config(**overrides) if args.set == "dev" else VoiceBenchConfig(**overrides)
     report = run_voice_bench(config, progress=sys.stderr.isatty())
     report["load_average"] = os.getloadavg()
     report["cpu_count"] = os.cpu_count()

@@ -2,9 +2,21 @@
 
 - audio.py: files, arrays, microphone -> 16 kHz mono AudioClip; bad-audio errors.
 - asr.py: Recognizer protocol; WhisperRecognizer (faster-whisper, tiny.en by default).
+- whisper_decoder.py: Whisper's text decoder in torch, to score given sentences on a clip.
+- rescore.py: CommandRecognizer: the n-best rescored as commands (store names, vocabulary).
+- object_vocabulary.py: a prior list of everyday object names, for learn commands.
 - intent.py: transcript -> Command(intent learn|pick|unknown, object phrase).
 - semantic.py: sentence encoder (all-MiniLM-L6-v2) and the cosine >= 0.6 object match.
 - interpret.py: the one path from text to an actionable Interpretation.
 - speech_system.py: the Drake systems SpeechRecognizer and CommandInterpreter.
 Nothing heavy is imported here: import the module you need.
 """
+
+import os
+
+# Recognition runs CTranslate2 (Intel OpenMP) and then torch (GNU OpenMP) back to back on the
+# same 2 cores; by default each runtime's idle threads spin for a while after every parallel
+# region and starve the other (measured: rescoring 4x slower right after a beam search).
+# Passive waiting costs nothing measurable here. It only takes effect if set before the
+# runtimes start, so it is set when this package is first imported; a user's value wins.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")

@@ -35,6 +35,12 @@ class Transcript:
     sequence: int = -1  # the AudioClip.sequence it was heard from (-1: none yet)
     alternatives: tuple[str, ...] = ()  # n-best texts after the best one, when the recognizer has them
     error: str = ""  # why nothing was heard (bad audio), set by the SpeechRecognizer system
+    # Set by a rescoring recognizer (graspdiagram.language.rescore): the text was chosen among
+    # command candidates; `ambiguous` names the objects it could not tell apart (then nothing
+    # should move), `heard` is what the free beam search said.
+    rescored: bool = False
+    ambiguous: tuple[str, ...] = ()
+    heard: str = ""
 
 
 @runtime_checkable
@@ -59,6 +65,9 @@ class WhisperConfig:
     n_best: int = 5  # hypotheses kept from the beam (the interpreter may use a lower one)
     n_best_margin: float = 0.15  # ... only those this close to the best (mean log-prob per token)
     max_new_tokens: int = 64  # a command is a sentence
+    # Audio window the encoder sees: Whisper is trained on 30 s; a shorter one (padded past the
+    # clip, never shorter than the clip + 1 s) runs the encoder several times faster.
+    window_s: float = 30.0
 
 
 def default_whisper_dir() -> Path:
@@ -121,8 +130,10 @@ class WhisperRecognizer:
             return None
         return ", ".join(dict.fromkeys(words[: self.config.max_hotwords]))
 
-    def transcribe(self, clip: AudioClip, hotwords: Sequence[str] = ()) -> Transcript:
-        """One beam search over the clip (<= 30 s), keeping its n best hypotheses.
+    def decode(self, clip: AudioClip, hotwords: Sequence[str] = ()) -> "Decoding":
+        """One beam search over the clip (<= 30 s), keeping its n best hypotheses, and the
+        encoder output (for rescoring). Hypotheses that only repeat the initial prompt are
+        dropped; if nothing else is left, the clip is decoded again without the prompt.
 
         faster-whisper's own transcribe() would return only the best one and may decode again
         at higher temperatures; a command is short, so one bounded pass is enough.
@@ -132,17 +143,40 @@ class WhisperRecognizer:
                              "make clips with graspdiagram.language.audio.from_array / load_audio")
         model = self.load()
         from faster_whisper.audio import pad_or_trim
-        from faster_whisper.tokenizer import Tokenizer
-        from faster_whisper.transcribe import get_suppressed_tokens
 
         start = time.perf_counter()
-        tokenizer = Tokenizer(model.hf_tokenizer, model.model.is_multilingual, task="transcribe",
-                              language=self.config.language)
-        features = pad_or_trim(model.feature_extractor(clip.samples[: 30 * TARGET_RATE]))
-        encoded = model.encode(features)
-        context = tokenizer.encode(" " + self.config.initial_prompt.strip()) if self.config.initial_prompt else []
-        prompt = model.get_prompt(tokenizer, context, without_timestamps=True,
-                                  hotwords=self.hotword_text(hotwords))
+        tokenizer = self.tokenizer()
+        features = model.feature_extractor(clip.samples[: 30 * TARGET_RATE])
+        needed = min(3000, features.shape[-1] + 100)  # 100 frames = 1 s of padding after the clip
+        frames = int(min(3000, max(round(self.config.window_s * 100), needed)))
+        encoded = model.encode(pad_or_trim(features, frames + frames % 2))
+        texts, scores, no_speech = self._beam(encoded, tokenizer, self.config.initial_prompt, hotwords)
+        kept = [(t, s) for t, s in zip(texts, scores) if t and not copies_prompt(t, self.config.initial_prompt)]
+        if not kept and texts and self.config.initial_prompt:
+            texts, scores, no_speech = self._beam(encoded, tokenizer, "", hotwords)
+            kept = [(t, s) for t, s in zip(texts, scores) if t]
+        return Decoding(texts=tuple(t for t, _ in kept), scores=tuple(s for _, s in kept),
+                        no_speech_prob=no_speech, encoder_output=encoded,
+                        seconds=time.perf_counter() - start, dropped_prompt_copies=len(texts) - len(kept))
+
+    def tokenizer(self):
+        from faster_whisper.tokenizer import Tokenizer
+
+        model = self.load()
+        return Tokenizer(model.hf_tokenizer, model.model.is_multilingual, task="transcribe",
+                         language=self.config.language)
+
+    def prompt_tokens(self, tokenizer, initial_prompt: str, hotwords: Sequence[str]) -> list[int]:
+        """The decoder's start: previous-text marker, hotwords, prompt, start of transcript."""
+        context = tokenizer.encode(" " + initial_prompt.strip()) if initial_prompt else []
+        return self.load().get_prompt(tokenizer, context, without_timestamps=True,
+                                      hotwords=self.hotword_text(hotwords))
+
+    def _beam(self, encoded, tokenizer, initial_prompt: str, hotwords: Sequence[str]):
+        from faster_whisper.transcribe import get_suppressed_tokens
+
+        model = self.load()
+        prompt = self.prompt_tokens(tokenizer, initial_prompt, hotwords)
         result = model.model.generate(
             encoded, [prompt], beam_size=self.config.beam_size,
             num_hypotheses=min(self.config.n_best, self.config.beam_size), return_scores=True,
@@ -151,11 +185,44 @@ class WhisperRecognizer:
             max_length=min(model.max_length, len(prompt) + self.config.max_new_tokens),
         )[0]
         texts = [tokenizer.decode(ids).strip() for ids in result.sequences_ids]
-        seconds = time.perf_counter() - start
+        return texts, [float(s) for s in result.scores], float(result.no_speech_prob)
+
+    def transcribe(self, clip: AudioClip, hotwords: Sequence[str] = ()) -> Transcript:
+        """The best hypothesis, and the runners-up within `n_best_margin` of it."""
+        decoding = self.decode(clip, hotwords)
+        texts, scores = decoding.texts, decoding.scores
         best = texts[0] if texts else ""
         return Transcript(
-            text=best, seconds=seconds, no_speech_prob=float(result.no_speech_prob),
-            avg_logprob=float(result.scores[0]) if result.scores else 0.0,
-            alternatives=tuple(t for t, score in zip(texts[1:], result.scores[1:])
-                               if t and result.scores[0] - score <= self.config.n_best_margin),
+            text=best, seconds=decoding.seconds, no_speech_prob=decoding.no_speech_prob,
+            avg_logprob=scores[0] if scores else 0.0,
+            alternatives=tuple(t for t, score in zip(texts[1:], scores[1:])
+                               if scores[0] - score <= self.config.n_best_margin),
         )
+
+
+@dataclass(frozen=True)
+class Decoding:
+    """What one beam search over a clip found, with the encoder output it started from."""
+
+    texts: tuple[str, ...]  # best first; prompt copies removed
+    scores: tuple[float, ...]  # mean log-probability per token, as the beam ranked them
+    no_speech_prob: float
+    encoder_output: object  # ctranslate2.StorageView (1, frames, width)
+    seconds: float
+    dropped_prompt_copies: int = 0
+
+
+def _squash(text: str) -> str:
+    return " ".join("".join(ch if ch.isalnum() else " " for ch in text.lower()).split())
+
+
+def copies_prompt(text: str, prompt: str) -> bool:
+    """True when a hypothesis only repeats the initial prompt (a known Whisper failure on
+    short, unclear clips): the whole text is the prompt, a run of its sentences, or one of them."""
+    said, given = _squash(text), _squash(prompt)
+    if not said or not given:
+        return False
+    if said in given:  # a sentence or a run of sentences of the prompt, word for word
+        sentences = [_squash(x) for x in prompt.replace("?", ".").replace("!", ".").split(".") if x.strip()]
+        return any(said == x for x in sentences) or len(said.split()) >= 6
+    return False

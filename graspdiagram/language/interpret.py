@@ -15,6 +15,7 @@ import numpy as np
 
 from graspdiagram.errors import UnknownObjectError
 from graspdiagram.language import semantic
+from graspdiagram.language.asr import Transcript
 from graspdiagram.language.intent import LEARN, PICK, UNKNOWN, Command, parse_command
 
 
@@ -73,3 +74,23 @@ def interpret_hypotheses(texts: Sequence[str], names: Sequence[str], embeddings:
         if other.ok and (first.intent == UNKNOWN or other.intent == first.intent):
             return other
     return first
+
+
+def interpret_transcript(transcript: Transcript, names: Sequence[str], embeddings: np.ndarray, *,
+                         threshold: float = semantic.DEFAULT_THRESHOLD,
+                         encoder: semantic.SentenceEncoder | None = None) -> Interpretation:
+    """What a recognizer's transcript asks for. A rescored transcript is taken as it is (its
+    text was already chosen among command candidates: trying runners-up would turn a refused
+    "pick up the laptop" into a pick of something else); an ambiguous one is refused."""
+    if transcript.error:
+        return Interpretation(text="", message=transcript.error)
+    if not transcript.rescored:
+        return interpret_hypotheses([transcript.text, *transcript.alternatives], names, embeddings,
+                                    threshold=threshold, encoder=encoder)
+    result = interpret(transcript.text, names, embeddings, threshold=threshold, encoder=encoder)
+    if transcript.ambiguous and result.ok:
+        options = " or ".join(f"'{o}'" for o in transcript.ambiguous)
+        return Interpretation(text=result.text, intent=result.intent, object=result.object,
+                              message=f"not sure which object was said ({options}); nothing done, "
+                                      "please say it again")
+    return result

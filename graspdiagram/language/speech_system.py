@@ -23,7 +23,7 @@ from graspdiagram.errors import GraspDiagramError
 from graspdiagram.language import semantic
 from graspdiagram.language.asr import Recognizer, Transcript
 from graspdiagram.language.audio import AudioClip, check_speech
-from graspdiagram.language.interpret import Interpretation, interpret
+from graspdiagram.language.interpret import Interpretation, interpret_transcript
 
 NamesSource = Callable[[], tuple[list[str], np.ndarray]]
 
@@ -96,10 +96,7 @@ class CommandInterpreter(LeafSystem):
         if transcript.sequence < 0 or transcript.sequence == held.sequence:
             return
         names, embeddings = self._names_source()
-        if transcript.error:
-            result = Interpretation(text="", message=transcript.error)
-        else:
-            result = interpret(transcript.text, names, embeddings, threshold=self._threshold,
-                               encoder=self._encoder)
+        result = interpret_transcript(transcript, names, embeddings, threshold=self._threshold,
+                                      encoder=self._encoder)
         state.get_mutable_abstract_state(self._command).set_value(replace(result, sequence=transcript.sequence))
         state.get_mutable_abstract_state(self._names).set_value(list(names))

@@ -1,0 +1,228 @@
+"""Command rescoring: the recognizer's n-best turned into command candidates, scored by Whisper.
+
+Whisper tiny hears "bring me the glue stick" as "bring meat and a new stick" when it has to
+guess freely, yet the right sentence is often nearly as likely to it once it is *asked*. So:
+
+1. the free beam search (asr.WhisperRecognizer.decode) gives a few hypotheses;
+2. each one that parses as a command has its object phrase replaced by candidate names:
+   for a pick, the names in the store (a closed set); for a learn, names from a prior
+   vocabulary of everyday objects (object_vocabulary.py) shortlisted by how the heard phrase
+   is spelt and by how likely Whisper finds their first token there; each also with "the"
+   before it;
+3. every candidate and every original hypothesis is scored by Whisper's decoder on the same
+   audio (log P(text | audio), teacher forced, whisper_decoder.py), plus a log-prior bonus
+   for a stored name in a pick and for a vocabulary name in a learn;
+4. the best one wins; a free-form hypothesis wins when the audio says it more clearly than
+   any known or listed name ("pick up the laptop" stays unknown; a learn of "ukulele" stays
+   "ukulele"). When the best and the best candidate for *another* object are closer than
+   `ambiguity_margin`, the transcript is marked ambiguous and the interpreter refuses:
+   an "unknown, say again" is better than picking the wrong object.
+
+The bonuses and the margin were chosen on the voice benchmark's development set (`graspdiagram
+bench voice --set dev`: other voices, names and phrasings than the reported set), tiny.en:
+free beam search 0.504 right / 0.300 refused / 0.196 wrong action; rescored 0.575 / 0.342 /
+0.083 (scored without the prompt: 0.554 / 0.346 / 0.100). The bonuses are large (4 and 6
+nats) because tiny.en, once it has misheard an espeak voice, finds the right sentence far
+less likely than its own mishearing; the pick bonus stops short of forcing an unknown name
+onto a stored one (10 picks of objects not in the store, dev voices: the heard sentence led
+the best stored-name one by 5.6-15.7 nats, so none was forced).
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from dataclasses import dataclass, replace
+from difflib import SequenceMatcher
+from typing import Sequence
+
+import numpy as np
+
+from graspdiagram.language.asr import Decoding, Transcript, WhisperRecognizer
+from graspdiagram.language.audio import AudioClip
+from graspdiagram.language.intent import LEARN, PICK, parse_command
+from graspdiagram.language.object_vocabulary import object_vocabulary
+
+HEARD, KNOWN, LISTED = "heard", "known", "listed"  # where a candidate's object comes from
+
+
+@dataclass(frozen=True)
+class RescoreConfig:
+    known_bonus: float = 4.0  # log-prior (nats) of a stored name, in a pick, over a free phrase
+    listed_bonus: float = 6.0  # of a vocabulary name, in a learn, over a free phrase
+    ambiguity_margin: float = 1.0  # best vs another object closer than this: refuse
+    max_hypotheses: int = 3  # n-best hypotheses that candidates are made from
+    shortlist: int = 8  # vocabulary names per hypothesis, by spelling and by acoustics each
+    max_known: int = 40  # store names per hypothesis (shortlisted the same way beyond this)
+    # Score with the beam's own context (command prompt + store names) rather than none: the
+    # context is part of what the recognizer believes.
+    score_with_prompt: bool = True
+
+
+@dataclass(frozen=True)
+class Candidate:
+    text: str
+    intent: str
+    object: str
+    kind: str  # HEARD, KNOWN or LISTED
+    score: float = 0.0  # log P(text | audio)
+
+    def total(self, config: RescoreConfig) -> float:
+        bonus = config.known_bonus if self.kind == KNOWN else config.listed_bonus if self.kind == LISTED else 0.0
+        return self.score + bonus
+
+
+# ---- candidates --------------------------------------------------------------------------------
+
+
+def phrase_span(text: str, phrase: str) -> tuple[int, int] | None:
+    """Character span of the (parsed, lower-case) object phrase in the recognizer's text."""
+    words = phrase.split()
+    if not words:
+        return None
+    pattern = r"(?<![\w'])" + r"[\s,\-]+".join(re.escape(w) for w in words) + r"(?![\w'])"
+    found = list(re.finditer(pattern, text, flags=re.IGNORECASE))
+    return (found[-1].start(), found[-1].end()) if found else None
+
+
+def _letters(name: str) -> str:
+    return "".join(ch for ch in name.lower() if ch.isalpha())
+
+
+def spelling_similarity(a: str, b: str) -> float:
+    """How alike two names are spelt: letters, and their consonant skeletons."""
+    la, lb = _letters(a), _letters(b)
+    ca, cb = re.sub("[aeiouy]", "", la), re.sub("[aeiouy]", "", lb)
+    return max(SequenceMatcher(None, la, lb).ratio(), 0.9 * SequenceMatcher(None, ca, cb).ratio())
+
+
+@dataclass(frozen=True)
+class _Slot:
+    prefix: str  # text before the object, as the candidate will say it
+    suffix: str  # text after it
+    intent: str
+    heard: str  # the object phrase that was heard
+
+
+def command_slots(text: str) -> list[_Slot]:
+    """Where a hypothesis names its object: the text around the phrase, as heard and with
+    "the" before it ("Please remember, not hand phone." -> "Please remember the _.")."""
+    command = parse_command(text)
+    if command.intent not in (PICK, LEARN) or not command.object:
+        return []
+    span = phrase_span(text, command.object)
+    if span is None or not text[: span[0]].strip():
+        return []
+    before, after = text[: span[0]].rstrip(), text[span[1]:]
+    slots = [_Slot(before, after, command.intent, command.object)]
+    if not re.search(r"\bthe$", before, flags=re.IGNORECASE):
+        slots.append(_Slot(re.sub(r"[\s,:;\-]+$", "", before) + " the", after, command.intent, command.object))
+    return slots
+
+
+# ---- the recognizer ----------------------------------------------------------------------------
+
+
+class CommandRecognizer:
+    """A Recognizer: Whisper's n-best, rescored as commands against the store's names (the
+    hotwords) and the object vocabulary. Transcripts come back with `rescored=True`."""
+
+    def __init__(self, whisper: WhisperRecognizer | None = None, config: RescoreConfig = RescoreConfig(),
+                 vocabulary: Sequence[str] | None = None, bf16: bool | None = None):
+        self.whisper = whisper or WhisperRecognizer()
+        self.config = config
+        self.vocabulary = tuple(vocabulary) if vocabulary is not None else object_vocabulary()
+        self.name = f"{self.whisper.name}+rescore"
+        self._bf16 = bf16
+        self._decoder = None
+        self._tokenizer = None
+
+    def load(self):
+        from graspdiagram.language.whisper_decoder import WhisperTextDecoder
+
+        self.whisper.load()
+        if self._decoder is None:
+            self._decoder = WhisperTextDecoder(self.whisper.model_dir, threads=self.whisper.config.cpu_threads,
+                                               bf16=self._bf16)
+            self._tokenizer = self.whisper.tokenizer()
+        return self
+
+    def transcribe(self, clip: AudioClip, hotwords: Sequence[str] = ()) -> Transcript:
+        start = time.perf_counter()
+        decoding = self.whisper.decode(clip, hotwords)
+        candidates = self.score_candidates(decoding, hotwords)
+        transcript = self.choose(decoding, candidates)
+        return replace(transcript, seconds=time.perf_counter() - start)
+
+    def score_candidates(self, decoding: Decoding, known: Sequence[str]) -> list[Candidate]:
+        """Every candidate of the decoding, scored (log P(text | audio))."""
+        self.load()
+        tok, dec = self._tokenizer, self._decoder
+        encode = lambda text: tok.encode(" " + text.strip())  # noqa: E731 (Whisper's words start with a space)
+        known = [" ".join(n.lower().split()) for n in known if n and n.strip()]
+        hypotheses = list(dict.fromkeys(decoding.texts))[: self.config.max_hypotheses]
+        if not hypotheses:
+            return []
+        if self.config.score_with_prompt:
+            prompt = self.whisper.prompt_tokens(tok, self.whisper.config.initial_prompt, known)
+        else:
+            prompt = tok.sot_sequence + [tok.no_timestamps]
+        state = dec.prepare(np.asarray(decoding.encoder_output), prompt)
+        out: dict[str, Candidate] = {}
+        heard_scores = dec.score(state, [encode(h) + [tok.eot] for h in hypotheses])
+        for text, score in zip(hypotheses, heard_scores):
+            command = parse_command(text)
+            kind = KNOWN if command.intent == PICK and command.object in known else HEARD
+            out[text] = Candidate(text, command.intent, command.object, kind, float(score))
+        for hypothesis in hypotheses:
+            for slot in command_slots(hypothesis):
+                slot_state = dec.extend(state, encode(slot.prefix))
+                names = self._names_for(slot, known, slot_state, encode)
+                texts = [f"{slot.prefix} {name}{slot.suffix}" for name, _ in names]
+                fresh = [(t, n, k) for t, (n, k) in zip(texts, names) if t not in out]
+                if not fresh:
+                    continue
+                scores = dec.score(slot_state, [encode(f"{n}{slot.suffix}") + [tok.eot] for _, n, _ in fresh])
+                for (text, name, kind), score in zip(fresh, scores):
+                    out[text] = Candidate(text, slot.intent, name, kind, slot_state.prefix_score + float(score))
+        return sorted(out.values(), key=lambda c: -c.score)
+
+    def _names_for(self, slot: _Slot, known: list[str], state, encode) -> list[tuple[str, str]]:
+        """(name, kind) to put in the slot: the store's names for a pick; for a learn, a
+        shortlist of the vocabulary and the store (a known object may be taught again)."""
+        k = self.config.shortlist
+        if slot.intent == PICK:
+            pool = [(n, KNOWN) for n in known]
+            if len(pool) <= self.config.max_known:
+                return pool
+            k = self.config.max_known // 2
+        else:
+            pool = [(n, LISTED) for n in self.vocabulary if n not in known] + [(n, KNOWN) for n in known]
+        if not pool:
+            return []
+        spelling = np.array([spelling_similarity(slot.heard, n) for n, _ in pool])
+        first = np.array([float(state.last_logprobs[encode(n)[0]]) for n, _ in pool])
+        chosen = set(np.argsort(-spelling)[:k]) | set(np.argsort(-first)[:k])
+        return [pool[i] for i in sorted(chosen)]
+
+    def choose(self, decoding: Decoding, candidates: Sequence[Candidate]) -> Transcript:
+        """The best candidate (score + prior bonus) as a transcript; ambiguous if another
+        object comes within the margin."""
+        base = Transcript(text=decoding.texts[0] if decoding.texts else "", no_speech_prob=decoding.no_speech_prob,
+                          avg_logprob=decoding.scores[0] if decoding.scores else 0.0,
+                          alternatives=tuple(decoding.texts[1:]), heard=decoding.texts[0] if decoding.texts else "")
+        actionable = [c for c in candidates if c.intent in (PICK, LEARN) and c.object]
+        if not actionable:
+            return base
+        ranked = sorted(candidates, key=lambda c: -c.total(self.config))
+        best = ranked[0]
+        if best.intent not in (PICK, LEARN) or not best.object:
+            return replace(base, text=best.text, rescored=True, alternatives=())
+        # A rival is another action: a pick of another stored name, a learn of another name.
+        same = lambda c: c.intent == best.intent and _letters(c.object) == _letters(best.object)  # noqa: E731
+        rivals = [c for c in ranked[1:] if c.object and not same(c)
+                  and (c.intent == LEARN or c.intent == PICK and c.kind == KNOWN)]
+        ambiguous = ()
+        if rivals and best.total(self.config) - rivals[0].total(self.config) < self.config.ambiguity_margin:
+            ambiguous = (best.object, rivals[0].object)
+        return replace(base, text=best.text, rescored=True, ambiguous=ambiguous, alternatives=())

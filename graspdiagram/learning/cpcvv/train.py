@@ -1,0 +1,403 @@
+"""CP-CVV training (paper Sec. III-B, IV): k Siamese nets, net i trained on T_i = lambda - V_i
+and validated on V_i; BCE loss, Adam lr 1e-4, augmentation; best checkpoint by validation
+loss; a training-curve PNG per net.
+
+For speed on a CPU the frozen trunk runs once per image VIEW, not once per training step:
+every training image gets `views_per_image` views (view 0 clean, the others augmented), the
+trunk's outputs are cached (float16) and shared by the k nets, and each net's training steps
+only run its tail and head. Pairs are drawn fresh every epoch (half same-class, half not)
+from random views.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import platform
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from graspdiagram.data.fss import FssClass, load_pair, scan_fss, split_classes
+from graspdiagram.learning.cpcvv import oneshot
+from graspdiagram.learning.cpcvv.augment import AugmentConfig, augmented_input, net_input, to_tensor
+from graspdiagram.learning.cpcvv.slots import SlotPartition, partition_classes
+
+
+@dataclass
+class TrainConfig:
+    k: int = 5
+    backbone: str = "efficientnet_lite0"
+    backbone_weights: str | None = None
+    freeze: int | None = None  # trunk depth; None: the backbone's default
+    projection: int = 512  # efficientnet_lite0, freeze 17: per-net linear projection size (0: none)
+    input_size: int = 128
+    # Sized so that the shipped k=5 run fits about an hour on 2 CPU cores (models/cpcvv/README.md).
+    views_per_image: int = 4
+    epochs: int = 10
+    pairs_per_epoch: int = 8000
+    batch_size: int = 128
+    lr: float = 1e-3  # the paper's 1e-4 measured worse for these head-only nets (models/cpcvv/README.md)
+    dropout: float = 0.3
+    val_pairs: int = 2000
+    val_ways: int = 15
+    seed: int = 0
+    split_seed: int = 0
+    test_fraction: float = 0.1
+    max_classes: int = 0  # 0: all classes in the data folder
+    device: str = "auto"
+    threads: int = 2
+    save_half: bool = False
+    colour_histogram: bool = True  # append the masked HSV histogram to the CNN features
+    hard_negative_fraction: float = 0.0  # share of negatives drawn from look-alike classes (measured: no gain)
+    lookalikes: int = 20  # how many look-alike classes per class
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+
+    @classmethod
+    def quick(cls) -> "TrainConfig":
+        """A minute-scale configuration for tests and smoke runs."""
+        return cls(k=3, input_size=96, views_per_image=3, epochs=4, pairs_per_epoch=2000,
+                   batch_size=64, val_pairs=300, val_ways=5, projection=128)
+
+
+@dataclass
+class ViewCache:
+    features: tuple  # trunk outputs, each (N, V, ...): cnn maps float16 (uint8 images when nothing is frozen), colour float16
+    labels: np.ndarray  # (N,) class index into class_names
+    class_names: list[str]
+    paths: list[str]
+
+
+def _device(name: str):
+    import torch
+
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        from graspdiagram.errors import GraspDiagramError
+
+        raise GraspDiagramError("--device cuda asked for, but torch sees no CUDA device",
+                                "use --device cpu or auto")
+    return torch.device(name)
+
+
+def build_view_cache(classes: list[FssClass], trunk, cfg: TrainConfig, views: int, device,
+                     desc: str = "views", progress: bool = True) -> ViewCache:
+    """Runs the frozen trunk over `views` views of every image (view 0 clean)."""
+    import torch
+    from tqdm import tqdm
+
+    items = [(ci, img, msk) for ci, c in enumerate(classes) for img, msk in zip(c.images, c.masks)]
+    feats, labels, paths = None, [], []
+    chunk = 32
+    bar = tqdm(total=len(items), desc=desc, unit="img", disable=not progress)
+    for start in range(0, len(items), chunk):
+        batch = items[start:start + chunk]
+        arrays = []
+        for j, (ci, img, msk) in enumerate(batch):
+            rgb, mask = load_pair(img, msk)
+            rng = np.random.default_rng([cfg.seed, start + j])
+            arrays.append(net_input(rgb, mask, cfg.input_size))
+            for _ in range(views - 1):
+                arrays.append(augmented_input(rgb, mask, cfg.input_size, rng, cfg.augment))
+            labels.append(ci)
+            paths.append(str(img))
+        x = to_tensor(np.stack(arrays)).to(device)
+        with torch.no_grad():
+            outs = trunk(x)
+        outs = [(o if o.dtype == torch.uint8 else o.to(torch.float16)).cpu() for o in outs]
+        outs = [o.reshape(len(batch), views, *o.shape[1:]).contiguous() for o in outs]
+        if feats is None:
+            feats = tuple(torch.empty((len(items), views, *o.shape[2:]), dtype=o.dtype) for o in outs)
+        for f, o in zip(feats, outs):
+            f[start:start + len(batch)] = o
+        bar.update(len(batch))
+    bar.close()
+    return ViewCache(feats, np.array(labels), [c.name for c in classes], paths)
+
+
+def _by_class(labels: np.ndarray, classes: np.ndarray) -> dict[int, np.ndarray]:
+    return {int(c): np.nonzero(labels == c)[0] for c in classes}
+
+
+def sample_pairs(index: dict[int, np.ndarray], n: int, views: int, rng: np.random.Generator,
+                 clean: bool = False, neighbours: dict[int, np.ndarray] | None = None,
+                 hard_fraction: float = 0.0) -> tuple[np.ndarray, ...]:
+    """n pairs (image a, view a, image b, view b, same?) from the classes in `index`, half
+    positive; classes are drawn uniformly so big classes do not dominate. A share
+    `hard_fraction` of the negatives comes from each class's look-alike classes
+    (`neighbours`), the rest from any other class."""
+    classes = np.array(sorted(index))
+    ca = rng.choice(classes, n)
+    same = rng.random(n) < 0.5
+    cb = ca.copy()
+    hard = (~same) & (rng.random(n) < hard_fraction) if neighbours else np.zeros(n, bool)
+    for j in np.nonzero(hard)[0]:
+        cb[j] = rng.choice(neighbours[int(ca[j])])
+    for j in np.nonzero(~same & ~hard)[0]:
+        while cb[j] == ca[j]:
+            cb[j] = rng.choice(classes)
+    ia = np.array([rng.choice(index[c]) for c in ca])
+    ib = np.empty(n, int)
+    for j in range(n):
+        pool = index[cb[j]]
+        if same[j] and len(pool) > 1:
+            pool = pool[pool != ia[j]]
+        ib[j] = rng.choice(pool)
+    va = np.zeros(n, int) if clean else rng.integers(0, views, n)
+    vb = np.zeros(n, int) if clean else rng.integers(0, views, n)
+    return ia, va, ib, vb, same.astype(np.float32)
+
+
+def lookalike_classes(cache: "ViewCache", class_idx: np.ndarray, n_neighbours: int) -> dict[int, np.ndarray]:
+    """For each class, the classes nearest to it in the frozen trunk's feature space (mean of
+    its clean views): the negatives random pairs rarely show."""
+    import torch
+
+    cnn, colour = cache.features
+    f = cnn[:, 0].float()
+    if f.dim() == 4:
+        f = f.mean(dim=(2, 3))
+    f = f.reshape(len(f), -1)
+    parts = [torch.nn.functional.normalize(f, dim=1)]
+    if colour.shape[-1]:
+        parts.append(torch.nn.functional.normalize(colour[:, 0].float(), dim=1))
+    f = torch.cat(parts, dim=1)
+    means = torch.stack([f[torch.from_numpy(np.nonzero(cache.labels == c)[0])].mean(0) for c in class_idx])
+    means = torch.nn.functional.normalize(means, dim=1)
+    sim = means @ means.T
+    sim.fill_diagonal_(-2.0)
+    m = min(n_neighbours, len(class_idx) - 1)
+    top = torch.topk(sim, m, dim=1).indices.numpy()
+    return {int(c): class_idx[top[j]] for j, c in enumerate(class_idx)}
+
+
+def _pair_batches(cache_feats, pairs, batch_size, device):
+    import torch
+
+    ia, va, ib, vb, y = pairs
+    for s in range(0, len(y), batch_size):
+        sl = slice(s, s + batch_size)
+        a = take(cache_feats, ia[sl], va[sl], device)
+        b = take(cache_feats, ib[sl], vb[sl], device)
+        yield a, b, torch.from_numpy(y[sl]).to(device)
+
+
+def take(feats: tuple, images: np.ndarray, views, device) -> tuple:
+    """The cached trunk outputs of the given (image, view) pairs, on the device."""
+    import torch
+
+    i = torch.from_numpy(np.asarray(images))
+    v = torch.from_numpy(np.asarray(views)) if not np.isscalar(views) else views
+    return tuple(f[i, v].to(device) for f in feats)
+
+
+def train_one_net(i: int, part: SlotPartition, cache: ViewCache, backbone, cfg: TrainConfig,
+                  device, progress: bool = True) -> tuple[object, dict]:
+    """Trains net i on T_i, keeps the weights of the epoch with the lowest loss on V_i."""
+    import torch
+    from tqdm import tqdm
+
+    from graspdiagram.learning.cpcvv.siamese import SiameseNet
+
+    torch.manual_seed(cfg.seed * 1000 + i)
+    rng = np.random.default_rng([cfg.seed, 7, i])
+    name_to_idx = {n: j for j, n in enumerate(cache.class_names)}
+    train_idx = np.array([name_to_idx[c] for c in part.train_classes(i)])
+    val_idx = np.array([name_to_idx[c] for c in part.validation(i)])
+    train_index = _by_class(cache.labels, train_idx)
+    val_index = _by_class(cache.labels, val_idx)
+    val_pairs = sample_pairs(val_index, cfg.val_pairs, 1, np.random.default_rng([cfg.seed, 8, i]), clean=True)
+    neighbours = lookalike_classes(cache, train_idx, cfg.lookalikes) if cfg.hard_negative_fraction > 0 else None
+
+    net = SiameseNet(backbone.make_tail(), backbone.feature_dim, cfg.dropout).to(device)
+    opt = torch.optim.Adam([p for p in net.parameters() if p.requires_grad], lr=cfg.lr)
+    loss_fn = torch.nn.BCEWithLogitsLoss(reduction="sum")
+    V = cache.features[0].shape[1]
+    history = {k: [] for k in ("train_loss", "train_acc", "val_loss", "val_acc", "val_oneshot")}
+    best, best_loss, best_epoch = None, math.inf, -1
+    steps = math.ceil(cfg.pairs_per_epoch / cfg.batch_size)
+    bar = tqdm(total=cfg.epochs * steps, desc=f"net {i + 1}/{part.k}", unit="step", disable=not progress)
+    for epoch in range(cfg.epochs):
+        net.train()
+        pairs = sample_pairs(train_index, cfg.pairs_per_epoch, V, rng, neighbours=neighbours,
+                             hard_fraction=cfg.hard_negative_fraction)
+        tot, correct, n = 0.0, 0, 0
+        for a, b, y in _pair_batches(cache.features, pairs, cfg.batch_size, device):
+            logit = net(a, b)
+            loss = loss_fn(logit, y)
+            opt.zero_grad(set_to_none=True)
+            (loss / len(y)).backward()
+            opt.step()
+            tot += float(loss.detach())
+            correct += int(((logit > 0) == (y > 0.5)).sum())
+            n += len(y)
+            bar.update(1)
+        vl, va, v1 = validate(net, cache, val_idx, val_pairs, cfg.val_ways,
+                              np.random.default_rng([cfg.seed, 9, i]), device)
+        for key, val in zip(history, (tot / n, correct / n, vl, va, v1)):
+            history[key].append(float(val))
+        bar.set_postfix(train=f"{tot / n:.3f}", val=f"{vl:.3f}", acc1=f"{v1:.3f}")
+        if vl < best_loss:
+            best_loss, best_epoch = vl, epoch
+            best = copy.deepcopy(net.state_dict())
+    bar.close()
+    net.load_state_dict(best)
+    net.eval()
+    summary = {"net": i, "best_epoch": best_epoch + 1, "val_loss": best_loss,
+               "val_acc": history["val_acc"][best_epoch],
+               f"val_oneshot_{cfg.val_ways}way": history["val_oneshot"][best_epoch],
+               "train_classes": len(train_idx), "val_classes": len(val_idx), "history": history}
+    return net, summary
+
+
+def validate(net, cache: ViewCache, class_idx: np.ndarray, pairs, ways: int, rng, device):
+    """(BCE loss, accuracy) on the fixed validation pairs and `ways`-way one-shot accuracy,
+    all from one pass of the net over the clean views of the validation images."""
+    import torch
+
+    sel = np.nonzero(np.isin(cache.labels, class_idx))[0]
+    net.eval()
+    with torch.no_grad():
+        emb = torch.cat([net.embed(take(cache.features, sel[s:s + 256], 0, device))
+                         for s in range(0, len(sel), 256)])
+        row = np.full(len(cache.labels), -1)
+        row[sel] = np.arange(len(sel))
+        ia, _, ib, _, y = pairs
+        logit = net.head(emb[torch.from_numpy(row[ia])], emb[torch.from_numpy(row[ib])])
+        yt = torch.from_numpy(y).to(device)
+        loss = float(torch.nn.functional.binary_cross_entropy_with_logits(logit, yt))
+        acc = float(((logit > 0) == (yt > 0.5)).float().mean())
+        labels = cache.labels[sel]
+        oneshot_acc = float("nan")
+        if len(np.unique(labels)) >= ways:
+            rnd = oneshot.make_round(labels, ways, rng)
+            q = torch.from_numpy(np.repeat(rnd.queries, ways))
+            sup = torch.from_numpy(rnd.support[rnd.episode_classes.ravel()])
+            logit_ep = net.head(emb[q], emb[sup]).view(len(rnd.queries), ways).cpu().numpy()
+            oneshot_acc = float((np.argmax(logit_ep, axis=-1) == rnd.true_column).mean())
+    return loss, acc, oneshot_acc
+
+
+def plot_curves(summary: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    h = summary["history"]
+    ep = np.arange(1, len(h["train_loss"]) + 1)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.4))
+    ax1.plot(ep, h["train_loss"], label="train")
+    ax1.plot(ep, h["val_loss"], label="validation")
+    ax1.axvline(summary["best_epoch"], color="grey", ls=":", label="kept")
+    ax1.set(xlabel="epoch", ylabel="BCE loss", title=f"net {summary['net'] + 1}: loss")
+    ax1.legend()
+    ax2.plot(ep, h["train_acc"], label="train pairs")
+    ax2.plot(ep, h["val_acc"], label="val pairs")
+    ax2.plot(ep, h["val_oneshot"], label="val one-shot")
+    ax2.set(xlabel="epoch", ylabel="accuracy", ylim=(0.4, 1.01), title="accuracy")
+    ax2.legend()
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, dpi=90)
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def train_cpcvv(data_root: Path, out_dir: Path, cfg: TrainConfig, command: str = "",
+                progress: bool = True) -> dict:
+    """The whole CP-CVV training: split, slots, view cache, k nets, card. Returns the card."""
+    import torch
+
+    from graspdiagram.learning.cpcvv.backbones import build_backbone
+    from graspdiagram.learning.cpcvv.weights import (CARD_FILE, CARD_FORMAT, CARD_VERSION, save_ensemble,
+                                                     write_json_atomic)
+
+    t0 = time.time()
+    torch.set_num_threads(cfg.threads)
+    device = _device(cfg.device)
+    data_root, out_dir = Path(data_root), Path(out_dir)
+    classes = scan_fss(data_root)
+    if cfg.max_classes:
+        classes = classes[: cfg.max_classes]
+    split = split_classes([c.name for c in classes], cfg.test_fraction, cfg.split_seed)
+    part = partition_classes(list(split.train), list(split.test), cfg.k, cfg.seed)
+    train_classes = [c for c in classes if c.name in set(split.train)]
+
+    backbone = build_backbone(cfg.backbone, cfg.backbone_weights, cfg.freeze, cfg.colour_histogram,
+                              cfg.projection)
+    backbone.trunk.to(device)
+    cache = build_view_cache(train_classes, backbone.trunk, cfg, cfg.views_per_image, device,
+                             desc="trunk views", progress=progress)
+    t_cache = time.time() - t0
+    nets, summaries = [], []
+    for i in range(cfg.k):
+        net, summary = train_one_net(i, part, cache, backbone, cfg, device, progress)
+        plot_curves(summary, out_dir / "curves" / f"net{i + 1}.png")
+        nets.append(net.cpu())
+        summaries.append(summary)
+    t_train = time.time() - t0 - t_cache
+    del cache
+
+    card = {
+        "format": CARD_FORMAT,
+        "version": CARD_VERSION,
+        "k": cfg.k,
+        "network": {
+            "backbone": backbone.name, "freeze": backbone.freeze,
+            "backbone_weights": cfg.backbone_weights, "backbone_sha256": backbone.weights_sha256,
+            "backbone_source": backbone.weights_source, "feature_dim": backbone.feature_dim,
+            "input_size": cfg.input_size, "dropout": cfg.dropout,
+            "colour_histogram": cfg.colour_histogram, "colour_dim": backbone.colour_dim,
+            "projection": cfg.projection,
+            "head": "product -> Dropout/Linear(512)/BN/ReLU -> Dropout/Linear(64)/BN/Sigmoid -> Dropout/Linear(1)/Sigmoid",
+            "output": "P(same object)",
+        },
+        "data": _data_info(data_root, len(classes)),
+        "split": {"seed": split.seed, "test_fraction": split.test_fraction,
+                  "test_classes": list(split.test), "train_classes": len(split.train),
+                  "slot_seed": part.seed, "slots": [list(s) for s in part.slots]},
+        "train_config": {k: v for k, v in asdict(cfg).items() if k != "augment"},
+        "augment": asdict(cfg.augment),
+        "command": command,
+        "validation": [{k: v for k, v in s.items() if k != "history"} for s in summaries],
+        "history": [s["history"] for s in summaries],
+        "timing_s": {"trunk_views": round(t_cache, 1), "training": round(t_train, 1)},
+        "environment": {"torch": torch.__version__, "device": str(device), "threads": cfg.threads,
+                        "python": platform.python_version()},
+    }
+    save_ensemble(out_dir, nets, card, half=cfg.save_half)
+    card["test"] = _evaluate_held_out(data_root, out_dir, len(split.test), progress)
+    write_json_atomic(out_dir / CARD_FILE, card)
+    return card
+
+
+def _evaluate_held_out(data_root: Path, out_dir: Path, n_test: int, progress: bool) -> dict:
+    """One-shot accuracy of the saved ensemble on the held-out test classes (bench cpcvv)."""
+    from graspdiagram.bench.cpcvv import BenchConfig, run_bench
+
+    ways = min(15, n_test)
+    if ways < 2:
+        return {}
+    r = run_bench(data_root, out_dir, BenchConfig(ways=ways), progress=progress)
+    keep = ("classes", "queries", "ways", "rounds", "accuracy_single", "accuracy_soft", "accuracy_hard",
+            "accuracy_per_net", "threshold", "ms_per_query")
+    return {k: r[k] for k in keep}
+
+
+def _data_info(root: Path, n_classes: int) -> dict:
+    import json
+
+    info = {"root": str(root), "classes": n_classes}
+    manifest = root / "render_manifest.json"
+    if manifest.is_file():
+        m = json.loads(manifest.read_text())
+        for key in ("generator", "generator_version", "generator_seed", "classes_requested", "command"):
+            if key in m:
+                info[key] = m[key]
+        info["render_config"] = m.get("render_config")
+    return info

@@ -1,0 +1,137 @@
+"""Synthetic classes, the batch renderer and the FSS-1000 layout."""
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from graspdiagram.data import meshes
+from graspdiagram.data.fss import load_pair, masked_crop, scan_fss, split_classes
+from graspdiagram.data.render import RenderConfig, discover_models, render_models
+from graspdiagram.data.synth_classes import (FAMILIES, GENERATOR_VERSION, make_class,
+                                             synthesize_dataset, texture_image)
+from graspdiagram.errors import ModelFileError
+
+
+def test_classes_are_deterministic_and_seeded():
+    a, b, c = make_class(5, seed=1), make_class(5, seed=1), make_class(5, seed=2)
+    assert a.name == b.name
+    np.testing.assert_array_equal(a.parts[0].mesh.vertices, b.parts[0].mesh.vertices)
+    assert a.parts[0].material == b.parts[0].material
+    assert (a.family, len(a.parts)) != (c.family, len(c.parts)) or not np.array_equal(
+        a.parts[0].mesh.vertices, c.parts[0].mesh.vertices)
+
+
+def test_meshes_are_closed_outward_and_every_family_appears():
+    seen = set()
+    for i in range(150):
+        spec = make_class(i, seed=0)
+        seen.add(spec.family)
+        for part in spec.parts:
+            m = part.mesh
+            assert m.signed_volume() > 0, spec.name
+            tri = m.vertices[m.faces]
+            face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+            agree = np.einsum("ij,ij->i", face_n, m.normals[m.faces].mean(axis=1)) >= 0
+            assert agree.mean() > 0.98, (spec.name, part.name)  # winding matches the normals
+            assert np.all((m.uvs >= -1e-9) & (m.uvs <= 1 + 1e-9))
+            size = np.ptp(m.vertices, axis=0).max()
+            assert 0.005 < size < 0.6
+    assert seen == set(FAMILIES)
+
+
+def test_box_faces_wound_outward():
+    m = meshes.box(1.0, 2.0, 3.0)
+    tri = m.vertices[m.faces]
+    face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    centre_dir = tri.mean(axis=1)
+    assert (np.einsum("ij,ij->i", face_n, centre_dir) > 0).all()
+
+
+def test_textures_have_two_colours():
+    spec = next(s for s in (make_class(i, 0) for i in range(100))
+                if any(p.material.kind == "stripes" for p in s.parts))
+    mat = next(p.material for p in spec.parts if p.material.kind == "stripes")
+    img = texture_image(mat)
+    assert img.shape == (128, 128, 3) and len(np.unique(img.reshape(-1, 3), axis=0)) == 2
+
+
+@pytest.fixture(scope="module")
+def tiny_synth(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("synth")
+    report = synthesize_dataset(root, classes=4, images=3, seed=5,
+                                render_config=RenderConfig(image_size=64), progress=False)
+    assert len(report.rendered) == 4 and not report.skipped
+    return root
+
+
+def test_synth_writes_fss_layout_with_masks(tiny_synth):
+    classes = scan_fss(tiny_synth)
+    assert [c.name for c in classes] == [make_class(i, 5).name for i in range(4)]
+    for c in classes:
+        assert [p.name for p in c.images] == ["1.jpg", "2.jpg", "3.jpg"]
+        for img, msk in zip(c.images, c.masks):
+            rgb, mask = load_pair(img, msk)
+            assert rgb.shape == (64, 64, 3) and mask.shape == (64, 64)
+            assert 0.01 < mask.mean() < 0.9  # the object is there, and not everywhere
+            crop, cmask = masked_crop(rgb, mask)
+            assert (crop[~cmask] == 0).all()
+    manifest = json.loads((tiny_synth / "render_manifest.json").read_text())
+    assert manifest["generator_version"] == GENERATOR_VERSION and manifest["generator_seed"] == 5
+    # The models are kept beside the images, outside the class list.
+    assert (tiny_synth / "_models" / classes[0].name / f"{classes[0].name}.sdf").is_file()
+
+
+def test_views_of_a_class_differ(tiny_synth):
+    c = scan_fss(tiny_synth)[0]
+    m1, m2 = (load_pair(i, m)[1] for i, m in zip(c.images[:2], c.masks[:2]))
+    assert (m1 != m2).mean() > 0.01
+
+
+def test_rerun_keeps_complete_classes(tiny_synth):
+    report = synthesize_dataset(tiny_synth, classes=4, images=3, seed=5,
+                                render_config=RenderConfig(image_size=64), progress=False)
+    assert len(report.reused) == 4 and not report.rendered
+
+
+def test_render_folder_of_urdf_sdf_obj_with_a_broken_model(tmp_path):
+    import pybullet_data
+
+    src = Path(pybullet_data.getDataPath()) / "random_urdfs"
+    models = tmp_path / "models"
+    for name in ("000", "001"):  # URDFs whose OBJs have no normals
+        shutil.copytree(src / name, models / name)
+    loose = models / "loose"
+    loose.mkdir()
+    meshes.write_obj(loose / "ring.obj", meshes.torus(0.05, 0.015), "ring", (0.9, 0.6, 0.1))
+    broken = models / "broken"
+    broken.mkdir()
+    (broken / "broken.urdf").write_text('<robot name="b"><link name="l"><visual><geometry>'
+                                        '<mesh filename="missing.obj"/></geometry></visual></link></robot>')
+    found = discover_models(models)
+    assert sorted(m.name for m in found) == ["000", "001", "broken", "ring"]
+    out = tmp_path / "out"
+    report = render_models(found, models, out, RenderConfig(image_size=64, images_per_model=2),
+                           progress=False)
+    assert sorted(report.rendered) == ["000", "001", "ring"]
+    assert "broken" in report.skipped and "missing.obj" in report.skipped["broken"]
+    assert [c.name for c in scan_fss(out)] == ["000", "001", "ring"]
+    assert not (src / "000" / "000.obj").read_text().count("vn ")  # the source is untouched
+
+
+def test_loader_ignores_non_class_folders_and_reports_empty(tmp_path):
+    with pytest.raises(ModelFileError):
+        scan_fss(tmp_path / "nope")
+    (tmp_path / "_models").mkdir()
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ModelFileError, match="no classes"):
+        scan_fss(tmp_path)
+
+
+def test_split_is_seeded_and_disjoint():
+    names = [f"k{i}" for i in range(50)]
+    a, b = split_classes(names, 0.2, 4), split_classes(names, 0.2, 4)
+    assert a == b and len(a.test) == 10 and not set(a.test) & set(a.train)
+    assert split_classes(names, 0.2, 5).test != a.test
