@@ -48,8 +48,7 @@ class SiameseNet(nn.Module):
         if x.dim() == 4:
             x = x.contiguous(memory_format=torch.channels_last)
         # Unit-length CNN features: the product's sum is then their cosine, which the first
-        # dense layer can weigh; raw pooled activations left the head far worse (models/cpcvv/DESIGN.md
-        # has the numbers). The colour histogram is unit-length already.
+        # dense layer can weigh. The colour histogram is unit-length already.
         e = nn.functional.normalize(self.tail(x), dim=1)
         if colour.shape[1]:
             e = torch.cat([e, colour.float()], dim=1)
