@@ -52,6 +52,9 @@ def register(sub, bench_sub) -> None:
     p.add_argument("--backbone-weights", type=Path, default=None,
                    help="state-dict file for the backbone (needed for pretrained convnext_small)")
     p.add_argument("--out", required=True, type=Path, help="folder for weights, card and curves")
+    p.add_argument("--freeze", type=int, default=None,
+                   help="backbone depth kept frozen and shared (efficientnet_lite0: blocks of 16, 17 = all "
+                        "and the head conv; default: the backbone's)")
     p.add_argument("--epochs", type=int, default=None)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--split-seed", type=int, default=0, help="seed of the train/test class split")
@@ -134,6 +137,7 @@ def _train_cpcvv(args) -> int:
     cfg.split_seed = args.split_seed
     cfg.test_fraction = args.test_fraction
     cfg.device = args.device
+    cfg.freeze = args.freeze
     if args.epochs is not None:
         cfg.epochs = args.epochs
     card = train_cpcvv(args.data, args.out, cfg, command=_train_command(args))
@@ -165,6 +169,8 @@ def _train_command(args) -> str:
              f"--split-seed {args.split_seed}", f"--test-fraction {args.test_fraction}"]
     if args.backbone_weights:
         parts.append(f"--backbone-weights {args.backbone_weights}")
+    if args.freeze is not None:
+        parts.append(f"--freeze {args.freeze}")
     if args.epochs is not None:
         parts.append(f"--epochs {args.epochs}")
     if args.quick:

@@ -4,8 +4,8 @@ inertia axis before matching; it found screws and other elongated parts confused
 Every crop, stored or candidate, is turned into one canonical pose: its mask's major inertia
 axis horizontal, with the heavier end (where the mask bunches up; its third moment along +u
 is then negative) to the right. That settles the 180-degree ambiguity of an axis for shapes
-that are not symmetric; symmetric ones look alike either way. A candidate aligned so is aligned to every stored object at once, and stored
-objects' features can be computed once.
+that are not symmetric; symmetric ones look alike either way. A candidate aligned so is
+aligned to every stored object at once, and stored objects' features can be computed once.
 
 Angles follow Segment.principal_axis: image-plane radians in [-pi/2, pi/2), from +u toward +v.
 """
