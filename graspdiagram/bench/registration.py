@@ -23,7 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from graspdiagram.bench.common import machine_info, median, write_json
+from graspdiagram.atomic import write_json
+from graspdiagram.bench.common import machine_info, median
 
 
 @dataclass

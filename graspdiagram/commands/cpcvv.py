@@ -146,16 +146,14 @@ def _train_cpcvv(args) -> int:
 
 
 def _bench_cpcvv(args) -> int:
+    from graspdiagram.atomic import write_json
     from graspdiagram.bench.cpcvv import BenchConfig, run_bench
 
     cfg = BenchConfig(ways=args.ways, episodes=args.episodes, seed=args.seed,
                       include_training_classes=args.all_classes)
     result = run_bench(args.data, args.weights, cfg)
     result["command"] = _bench_command(args)
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.json.with_suffix(args.json.suffix + ".tmp")
-    tmp.write_text(json.dumps(result, indent=1))
-    tmp.replace(args.json)
+    write_json(args.json, result, indent=1)
     summary = {k: result.get(k) for k in ("classes", "queries", "ways", "accuracy_single",
                                       "accuracy_soft", "accuracy_hard", "ms_per_query", "ms_match_10x15")}
     print(json.dumps(summary, indent=1))

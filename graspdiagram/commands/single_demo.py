@@ -57,7 +57,7 @@ def run_demo(args) -> int:
 
 
 def run_bench(args) -> int:
-    from graspdiagram.bench.common import write_json
+    from graspdiagram.atomic import write_json
     from graspdiagram.bench.single_demo import bench_single_demo
 
     result = bench_single_demo(args.arm, args.trials, args.seed, args.objects, args.iterations)
@@ -71,7 +71,7 @@ def run_bench(args) -> int:
 
 
 def run_curves(args) -> int:
-    from graspdiagram.bench.common import write_json
+    from graspdiagram.atomic import write_json
     from graspdiagram.bench.single_demo_training import bench_training_curves, plot_curves
 
     result = bench_training_curves(args.arm, args.target, args.others, args.seeds, args.iterations)

@@ -35,7 +35,7 @@ def run_sim(args) -> int:
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
 
-    from graspdiagram.bench.common import write_json
+    from graspdiagram.atomic import write_json
     from graspdiagram.control.waypoints import Waypoint, WaypointPlayer
     from graspdiagram.scenario import load_scenario
     from graspdiagram.station import make_station, ports
@@ -97,7 +97,7 @@ def run_sim(args) -> int:
 
 
 def run_bench(args) -> int:
-    from graspdiagram.bench.common import write_json
+    from graspdiagram.atomic import write_json
     from graspdiagram.bench.station import bench_station
 
     result = bench_station(args.arms, args.runs, args.seconds, args.grasp_trials, args.seed)

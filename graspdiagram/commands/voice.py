@@ -13,8 +13,6 @@ import argparse
 import json
 import os
 import sys
-import tempfile
-from pathlib import Path
 
 
 def register(sub, bench_sub) -> None:
@@ -138,11 +136,8 @@ def run_bench_voice(args: argparse.Namespace) -> int:
     report["load_average"] = os.getloadavg()
     report["cpu_count"] = os.cpu_count()
     print(format_table(report))
-    out = Path(args.json)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", dir=out.parent)
-    with os.fdopen(fd, "w") as f:
-        json.dump(report, f, indent=1)
-    os.replace(tmp, out)
+    from graspdiagram.atomic import write_json
+
+    out = write_json(args.json, report, indent=1)
     print(f"report written to {out}")
     return 0

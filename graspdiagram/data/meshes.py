@@ -7,12 +7,12 @@ the signed volume), so they render correctly from any side.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from graspdiagram.atomic import write_text
 
 
 @dataclass
@@ -239,17 +239,8 @@ def write_obj(path: Path, mesh: TriMesh, material: str, kd: tuple[float, float, 
         mtl += ["Kd 1 1 1", f"map_Kd {texture}"]
     else:
         mtl.append("Kd {:.4f} {:.4f} {:.4f}".format(*kd))
-    atomic_write_text(path.with_suffix(".mtl"), "\n".join(mtl) + "\n")
-    atomic_write_text(path, "\n".join(lines) + "\n")
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
+    write_text(path.with_suffix(".mtl"), "\n".join(mtl) + "\n")
+    write_text(path, "\n".join(lines) + "\n")
 
 
 def add_obj_normals(src: Path, dst: Path) -> None:
@@ -281,4 +272,4 @@ def add_obj_normals(src: Path, dst: Path) -> None:
         out.append("f " + " ".join(toks))
     # Normals first: some OBJ readers resolve an index only against what they have read.
     out = [f"vn {n[0]:.6f} {n[1]:.6f} {n[2]:.6f}" for n in normals] + out
-    atomic_write_text(Path(dst), "\n".join(out) + "\n")
+    write_text(Path(dst), "\n".join(out) + "\n")

@@ -29,7 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from graspdiagram.data.fss import write_fss_class, complete_class_dir
-from graspdiagram.data.meshes import add_obj_normals, atomic_write_text
+from graspdiagram.atomic import write_text
+from graspdiagram.data.meshes import add_obj_normals
 from graspdiagram.errors import ModelFileError
 
 MODEL_SUFFIXES = (".urdf", ".sdf", ".obj")
@@ -130,7 +131,7 @@ def mirror_models(root: Path, models: list[ModelSource], dest: Path) -> list[Mod
         p = dest / Path(m.path).resolve().relative_to(root)
         if p.suffix.lower() == ".obj":  # wrap a bare mesh in a one-link SDFormat model
             sdf = p.with_name(f".{p.stem}.wrap.sdf")
-            atomic_write_text(sdf, (
+            write_text(sdf, (
                 '<?xml version="1.0"?>\n<sdf version="1.9"><model name="{0}"><link name="body">'
                 '<visual name="v"><geometry><mesh><uri>{1}</uri></mesh></geometry></visual>'
                 "</link></model></sdf>\n").format(m.name, p.name))
@@ -471,7 +472,7 @@ def render_models(models: list[ModelSource], models_root: Path, out_root: Path,
         "seconds": round(report.seconds, 1),
         **(manifest_extra or {}),
     }
-    atomic_write_text(out_root / "render_manifest.json", json.dumps(manifest, indent=1))
+    write_text(out_root / "render_manifest.json", json.dumps(manifest, indent=1))
     return report
 
 

@@ -22,7 +22,8 @@ from typing import Callable
 import numpy as np
 
 from graspdiagram.data import meshes as M
-from graspdiagram.data.meshes import TriMesh, atomic_write_text
+from graspdiagram.atomic import write_bytes, write_text
+from graspdiagram.data.meshes import TriMesh
 
 GENERATOR_VERSION = 2  # 2: box faces on the y axis were wound inward in 1
 TEXTURE_PX = 128
@@ -404,9 +405,7 @@ def write_class_model(spec: ClassSpec, folder: Path) -> Path:
         if part.material.kind != "solid":
             tex = f"{part.name}.png"
             png = cv2.imencode(".png", texture_image(part.material)[:, :, ::-1])[1].tobytes()
-            tmp = folder / f".{tex}.tmp"
-            tmp.write_bytes(png)
-            tmp.replace(folder / tex)
+            write_bytes(folder / tex, png)
         M.write_obj(folder / f"{part.name}.obj", part.mesh, part.name, part.material.colors[0], tex)
         visuals.append(
             f'      <visual name="{part.name}"><geometry><mesh><uri>{part.name}.obj</uri>'
@@ -422,11 +421,11 @@ def write_class_model(spec: ClassSpec, folder: Path) -> Path:
         "</sdf>",
     ]) + "\n"
     path = folder / f"{spec.name}.sdf"
-    atomic_write_text(path, sdf)
+    write_text(path, sdf)
     meta = {"family": spec.family, "index": spec.index, "params": spec.params,
             "materials": [asdict(p.material) for p in spec.parts],
             "generator_version": GENERATOR_VERSION}
-    atomic_write_text(folder / "class.json", json.dumps(meta, indent=1, default=float))
+    write_text(folder / "class.json", json.dumps(meta, indent=1, default=float))
     return path
 
 

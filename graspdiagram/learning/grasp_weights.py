@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
+from graspdiagram.atomic import replacing
 from graspdiagram.errors import ModelFileError
 from graspdiagram.learning.grasp_net import GraspNet, GraspNetConfig
 
@@ -17,18 +16,11 @@ def save_grasp_net(path: str | Path, net: GraspNet, metadata: dict | None = None
     from safetensors.torch import save_file
 
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     meta = {"format": FORMAT, "config": json.dumps(net.config.to_dict())}
     meta.update({k: json.dumps(v) for k, v in (metadata or {}).items()})
     tensors = {k: v.detach().contiguous() for k, v in net.state_dict().items()}
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        save_file(tensors, tmp, metadata=meta)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with replacing(path) as tmp:
+        save_file(tensors, str(tmp), metadata=meta)
     return path
 
 

@@ -9,12 +9,11 @@ matrix (a list of 4 rows) or {"X_WC": [[...]]}.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from graspdiagram.atomic import write_bytes
 from graspdiagram.errors import PerceptionError
 from graspdiagram.perception.types import CameraIntrinsics
 
@@ -110,11 +109,7 @@ def write_png_atomic(path: str | Path, image: np.ndarray) -> None:
     import cv2
 
     p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
     ok, buf = cv2.imencode(".png", image)
     if not ok:
         raise PerceptionError(f"cannot encode {p} as PNG", "write to a .png path")
-    fd, tmp = tempfile.mkstemp(dir=p.parent, suffix=".png.tmp")
-    with os.fdopen(fd, "wb") as f:
-        f.write(buf.tobytes())
-    os.replace(tmp, p)
+    write_bytes(p, buf.tobytes())

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from graspdiagram.bench.common import write_json
+from graspdiagram.atomic import write_json
 from graspdiagram.learning.grasp_train import TrainConfig, TrainingJob
 from graspdiagram.learning.grasp_weights import load_grasp_net, save_grasp_net
 from graspdiagram.scenario import ObjectPlacement, Pose, Scenario, Workspace

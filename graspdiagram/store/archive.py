@@ -10,15 +10,14 @@ Member names are read from the manifest and never used as paths on disk.
 from __future__ import annotations
 
 import json
-import os
 import re
-import tempfile
 import time
 import uuid
 import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from graspdiagram.atomic import replacing, write_bytes
 from graspdiagram.errors import StoreError
 from graspdiagram.perception.types import ParallelGrasp
 from graspdiagram.store import codecs
@@ -36,22 +35,14 @@ def export_store(store: "ObjectStore", path: Path) -> None:
     path = path.expanduser()
     if path.is_dir():
         raise StoreError(f"export target {path} is a folder", "pass a file name, e.g. objects.zip")
-    path.parent.mkdir(parents=True, exist_ok=True)
     manifest = {"format": FORMAT, "version": FORMAT_VERSION, "created_at": time.time(),
                 "source": str(store.path), "objects": [], "demonstrations": []}
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        with zipfile.ZipFile(tmp_name, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-            for i, obj in enumerate(objects):
-                manifest["objects"].append(_write_object(zf, f"objects/{i:04d}", obj))
-            for i, demo in enumerate(demos):
-                manifest["demonstrations"].append(_write_demo(zf, f"demonstrations/{i:04d}", demo))
-            zf.writestr("manifest.json", json.dumps(manifest, indent=1, sort_keys=True))
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
+    with replacing(path) as tmp, zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for i, obj in enumerate(objects):
+            manifest["objects"].append(_write_object(zf, f"objects/{i:04d}", obj))
+        for i, demo in enumerate(demos):
+            manifest["demonstrations"].append(_write_demo(zf, f"demonstrations/{i:04d}", demo))
+        zf.writestr("manifest.json", json.dumps(manifest, indent=1, sort_keys=True))
 
 
 def _write_object(zf: zipfile.ZipFile, prefix: str, obj: LearnedObject) -> dict:
@@ -181,7 +172,7 @@ def import_archive(store: "ObjectStore", path: Path, replace: bool = False) -> l
             for demo, weights, suffix in demos:
                 if weights is not None:
                     target = _weights_target(store, demo.object_name, suffix)
-                    _write_atomically(target, weights)
+                    write_bytes(target, weights, durable=True)
                     written.append(target)
                     demo.weights_path = str(target)
                 store._put_demonstration(conn, db._demo_row(demo))
@@ -197,16 +188,3 @@ def _weights_target(store: "ObjectStore", object_name: str, suffix: str) -> Path
     folder.mkdir(parents=True, exist_ok=True)
     stem = re.sub(r"[^A-Za-z0-9_-]+", "_", object_name)[:40] or "object"
     return folder / f"{stem}-{uuid.uuid4().hex[:8]}{suffix or '.bin'}"
-
-
-def _write_atomically(target: Path, data: bytes) -> None:
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp_name, target)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise

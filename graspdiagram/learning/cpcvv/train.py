@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from graspdiagram.atomic import replacing
 from graspdiagram.data.fss import FssClass, load_pair, scan_fss, split_classes
 from graspdiagram.learning.cpcvv import oneshot
 from graspdiagram.learning.cpcvv.augment import AugmentConfig, augmented_input, net_input, to_tensor
@@ -301,11 +302,9 @@ def plot_curves(summary: dict, path: Path) -> None:
     ax2.set(xlabel="epoch", ylabel="accuracy", ylim=(0.4, 1.01), title="accuracy")
     ax2.legend()
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=90)
+    with replacing(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=90)
     plt.close(fig)
-    tmp.replace(path)
 
 
 def train_cpcvv(data_root: Path, out_dir: Path, cfg: TrainConfig, command: str = "",
@@ -314,8 +313,8 @@ def train_cpcvv(data_root: Path, out_dir: Path, cfg: TrainConfig, command: str =
     import torch
 
     from graspdiagram.learning.cpcvv.backbones import build_backbone
-    from graspdiagram.learning.cpcvv.weights import (CARD_FILE, CARD_FORMAT, CARD_VERSION, save_ensemble,
-                                                     write_json_atomic)
+    from graspdiagram.atomic import write_json
+    from graspdiagram.learning.cpcvv.weights import CARD_FILE, CARD_FORMAT, CARD_VERSION, save_ensemble
 
     t0 = time.time()
     torch.set_num_threads(cfg.threads)
@@ -372,7 +371,7 @@ def train_cpcvv(data_root: Path, out_dir: Path, cfg: TrainConfig, command: str =
     }
     save_ensemble(out_dir, nets, card, half=cfg.save_half)
     card["test"] = _evaluate_held_out(data_root, out_dir, len(split.test), progress)
-    write_json_atomic(out_dir / CARD_FILE, card)
+    write_json(out_dir / CARD_FILE, card, indent=1)
     return card
 
 

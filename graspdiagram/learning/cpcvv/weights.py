@@ -10,10 +10,9 @@ the card records and loading checks.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
+from graspdiagram.atomic import replacing, write_json
 from graspdiagram.errors import ModelFileError
 
 WEIGHTS_FILE = "cpcvv.safetensors"
@@ -27,16 +26,6 @@ def default_weights_dir() -> Path:
     from graspdiagram.paths import models_dir
 
     return models_dir() / DEFAULT_DIR
-
-
-def write_json_atomic(path: Path, data: dict) -> None:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        json.dump(data, fh, indent=1)
-        fh.write("\n")
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
 
 
 def save_ensemble(folder: Path, nets: list, card: dict, half: bool = False) -> None:
@@ -53,12 +42,9 @@ def save_ensemble(folder: Path, nets: list, card: dict, half: bool = False) -> N
             if half and t.is_floating_point():
                 t = t.to(torch.float16)
             tensors[f"net{i}.{key}"] = t
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".weights.", suffix=".tmp")
-    os.close(fd)
-    save_file(tensors, tmp, metadata={"format": CARD_FORMAT, "k": str(len(nets))})
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, folder / WEIGHTS_FILE)
-    write_json_atomic(folder / CARD_FILE, card)
+    with replacing(folder / WEIGHTS_FILE) as tmp:
+        save_file(tensors, str(tmp), metadata={"format": CARD_FORMAT, "k": str(len(nets))})
+    write_json(folder / CARD_FILE, card, indent=1)
 
 
 def read_card(folder: Path) -> dict:

@@ -210,14 +210,9 @@ def hand_sdf() -> str:
 
 
 def write_hand_sdf(path: Path) -> None:
-    import os
-    import tempfile
+    from graspdiagram.atomic import write_text
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(hand_sdf())
-    os.replace(tmp, path)
+    write_text(path, hand_sdf())
 
 
 if __name__ == "__main__":

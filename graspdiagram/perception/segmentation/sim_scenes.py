@@ -15,6 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
+from graspdiagram.atomic import replacing
 from graspdiagram.perception.types import CameraIntrinsics
 
 
@@ -90,9 +91,8 @@ def renderable_random_urdf(path: str) -> str:
                 add_obj_normals(f, dst_dir / f.name)
             elif f.suffix.lower() != ".urdf":
                 shutil.copyfile(f, dst_dir / f.name)
-        tmp = dst.with_suffix(".urdf.tmp")
-        shutil.copyfile(src, tmp)
-        os.replace(tmp, dst)  # last: its presence means the folder is complete
+        with replacing(dst) as tmp:  # last: its presence means the folder is complete
+            shutil.copyfile(src, tmp)
     return str(dst)
 
 
