@@ -9,7 +9,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import ImageRgba8U
 
-from graspdiagram.control.servo import DemoMotion, Phase, ServoConfig, SingleDemoServo
+from graspdiagram.control.servo import (DemoMotion, Phase, ServoConfig, SingleDemoServo, grasp_angle_difference,
+                                        is_settled, search_spiral)
 from graspdiagram.perception.grasp_net_system import GraspNetSystem, ModelSlot, analyse
 from graspdiagram.station import ports
 from graspdiagram.station.ports import EeCommandMode
@@ -86,11 +87,51 @@ def test_servo_converges_on_a_centred_upright_object_and_replays_the_demo(traine
 def test_servo_gives_up_with_a_reason_when_the_object_is_lost(trained_bar):
     _, net, _, _ = trained_bar
     empty = synthetic_frame("none", color=(150, 130, 110))  # nothing but the table
-    out = _servo_loop(net, empty, 2.5, ServoConfig(lost_after=1.0))
+    out = _servo_loop(net, empty, 2.5, ServoConfig(lost_after=1.0, search_rings=0))
     assert out["status"].phase == Phase.FAILED
     assert "lost object" in out["status"].reason
     assert np.allclose(out[ports.EE_TWIST_COMMAND], 0.0)
     assert out[ports.EE_COMMAND_MODE] == EeCommandMode.HOLD
+
+
+def test_servo_searches_in_the_hover_plane_before_giving_up(trained_bar):
+    _, net, _, _ = trained_bar
+    empty = synthetic_frame("none", color=(150, 130, 110))
+    config = ServoConfig(lost_after=0.3, search_step=0.02, search_rings=1, search_speed=0.1, max_searches=1)
+    out = _servo_loop(net, empty, 1.0, config)
+    assert out["status"].phase == Phase.SEARCH and out[ports.EE_COMMAND_MODE] == EeCommandMode.TWIST
+    w, v = np.asarray(out[ports.EE_TWIST_COMMAND][:3]), np.asarray(out[ports.EE_TWIST_COMMAND][3:])
+    assert np.allclose(w, 0.0) and v[2] == 0.0 and np.linalg.norm(v) > 0.05  # a sweep, no turn
+    # The spiral (0.2 m at 0.1 m/s) ends without a sighting: a reason, and the arm holds.
+    out = _servo_loop(net, empty, 3.0, config)
+    assert out["status"].phase == Phase.FAILED
+    assert "after 1 search(es) within 2 cm" in out["status"].reason
+    assert out[ports.EE_COMMAND_MODE] == EeCommandMode.HOLD
+
+
+def test_search_spiral_rings_surround_the_start():
+    path = search_spiral(np.array([0.5, 0.0]), ServoConfig(search_step=0.05, search_rings=2))
+    assert np.allclose(path[0], [0.5, 0.0])
+    offsets = np.abs(path[1:] - [0.5, 0.0]).max(axis=1)
+    assert np.allclose(offsets[:9], 0.05) and np.allclose(offsets[9:], 0.10)
+    assert {tuple(np.sign(np.round(p - [0.5, 0.0], 6))) for p in path[1:]} >= {(1, 1), (-1, 1), (-1, -1), (1, -1)}
+
+
+def test_grasp_angle_difference_is_taken_modulo_a_half_turn():
+    assert np.degrees(grasp_angle_difference(np.radians(-137), 0.0)) == pytest.approx(43.0)
+    assert np.degrees(grasp_angle_difference(np.radians(80), np.radians(-80))) == pytest.approx(-20.0)
+    assert np.degrees(grasp_angle_difference(np.radians(10), np.radians(4))) == pytest.approx(6.0)
+
+
+def test_settling_uses_the_mean_of_a_peak_that_hops_between_cells():
+    config = ServoConfig()
+    hopping = ((0.0, 16.0, 0.0), (0.0, -16.0, 0.0), (0.0, 15.0, 0.0))  # one cell either side
+    assert is_settled(hopping, config)
+    passing = ((0.0, 40.0, 0.0), (0.0, 0.0, 0.0), (0.0, -40.0, 0.0))  # moving through the centre
+    assert not is_settled(passing, config)
+    assert not is_settled(((30.0, 0.0, 0.0),) * 3, config)
+    assert not is_settled(((0.0, 0.0, np.radians(10)),) * 3, config)
+    assert not is_settled(((0.0, 0.0, 0.0),) * 2, config)
 
 
 def test_servo_times_out_instead_of_wandering(trained_bar):

@@ -4,7 +4,10 @@ SERVO: a Cartesian velocity in the camera's image plane, from the image centre t
 network's quality peak, magnitude proportional to the distance; a turn about the optical axis
 from θ = ½ atan2(sin 2θ, cos 2θ). When both stay below their thresholds, REPLAY moves by the
 demonstrated hover -> grasp displacement, CLOSE closes the gripper, LIFT raises the object.
-A timeout or a lost object (no quality above threshold for a while) ends the attempt in
+SEARCH: when nothing is above the quality threshold for a moment (the object may be at the
+edge of the view, seen from the side, where the network does not know it), the camera sweeps
+an outward square spiral at the hover height around where it lost sight; the first sighting
+resumes SERVO. A timeout, or a search that ends without a sighting, ends the attempt in
 FAILED with a reason; the arm then holds still rather than chasing anything.
 
 Each attempt starts when the `attempt` input changes to a new number, from wherever the arm is.
@@ -28,6 +31,7 @@ from graspdiagram.station.ports import EeCommandMode
 class Phase(enum.Enum):
     IDLE = "idle"
     SERVO = "servo"
+    SEARCH = "search"
     REPLAY = "replay"
     CLOSE = "close"
     LIFT = "lift"
@@ -44,9 +48,20 @@ class ServoConfig:
     max_angular_speed: float = 0.6  # rad/s
     center_tolerance_px: float = 8.0  # converged: peak this close to the image centre ...
     angle_tolerance: float = np.radians(4.0)  # ... and θ this small ...
-    settle_frames: int = 3  # ... for this many consecutive new frames
+    settle_frames: int = 3  # ... on average over this many consecutive new frames, each
+    # of them within this many times the tolerances (the peak of an elongated object can
+    # hop between neighbouring 16 px cells from frame to frame; the mean stays put)
+    settle_spread: float = 2.5
     quality_threshold: float = 0.5  # below: no object seen
-    lost_after: float = 1.5  # s without an object -> FAILED("lost object")
+    lost_after: float = 0.5  # s without an object -> SEARCH
+    # The search spiral: square rings `search_step` apart around where sight was lost, swept
+    # at `search_speed` in the hover plane, at most `max_searches` times per attempt; after
+    # that (or with search_rings = 0) a loss is FAILED("lost object").
+    search_step: float = 0.05  # m
+    search_rings: int = 2
+    search_speed: float = 0.08  # m/s
+    search_gain: float = 2.0  # 1/s, pulls the camera back onto the spiral
+    max_searches: int = 2
     servo_timeout: float = 15.0  # s
     replay_timeout: float = 6.0  # s
     close_time: float = 1.2  # s
@@ -77,11 +92,13 @@ class ServoStatus:
     attempt: int = -1
     phase_start: float = 0.0
     attempt_start: float = 0.0
-    settled: int = 0
+    recent: tuple = ()  # (error u, error v, angle error) of the last settle_frames frames
     last_frame_time: float = -1.0
     last_seen: float = 0.0
     target: RigidTransform | None = None  # pose command in REPLAY / LIFT
     converged_at: float | None = None
+    search_path: np.ndarray | None = None  # (n, 2) world xy of the camera's spiral
+    searches: int = 0
     X_WG_converged: RigidTransform | None = None
     history: list = field(default_factory=list)  # (time, phase) transitions
 
@@ -132,6 +149,8 @@ class SingleDemoServo(LeafSystem):
         elapsed = t - status.phase_start
         if status.phase == Phase.SERVO:
             twist = self._servo_step(context, status, t, go)
+        elif status.phase == Phase.SEARCH:
+            twist = self._search_step(context, status, t, go)
         elif status.phase == Phase.REPLAY:
             if self._reached(X_WG, status.target) or elapsed > cfg.replay_timeout:
                 go(Phase.CLOSE)
@@ -141,7 +160,7 @@ class SingleDemoServo(LeafSystem):
             go(Phase.LIFT)
         elif status.phase == Phase.LIFT and elapsed >= cfg.lift_time and self._reached(X_WG, status.target, 0.01):
             go(Phase.DONE)
-        if status.phase in (Phase.FAILED, Phase.DONE, Phase.IDLE) or status.phase != Phase.SERVO:
+        if status.phase not in (Phase.SERVO, Phase.SEARCH):
             twist = np.zeros(6)
         state.get_mutable_abstract_state(int(self._status)).set_value(status)
         state.get_mutable_discrete_state(int(self._twist)).set_value(twist)
@@ -155,17 +174,20 @@ class SingleDemoServo(LeafSystem):
         seen = activation.valid and activation.peak_quality >= cfg.quality_threshold
         if not seen:
             if t - status.last_seen > cfg.lost_after:
-                go(Phase.FAILED, f"lost object: no grasp quality above {cfg.quality_threshold} for {cfg.lost_after:.1f} s")
+                if cfg.search_rings > 0 and status.searches < cfg.max_searches:
+                    status.searches += 1
+                    status.search_path = search_spiral(self._camera_pose.Eval(context).translation()[:2], cfg)
+                    go(Phase.SEARCH)
+                else:
+                    go(Phase.FAILED, self._lost_reason(status))
             return np.zeros(6)
         status.last_seen = t
         error_px = activation.peak_uv - self._target_uv
-        angle = activation.angle - self._demo.target_angle
-        new_frame = activation.frame_time != status.last_frame_time
+        angle = grasp_angle_difference(activation.angle, self._demo.target_angle)
+        if activation.frame_time != status.last_frame_time:
+            status.recent = (status.recent + ((error_px[0], error_px[1], angle),))[-cfg.settle_frames:]
         status.last_frame_time = activation.frame_time
-        close = np.linalg.norm(error_px) < cfg.center_tolerance_px and abs(angle) < cfg.angle_tolerance
-        if new_frame:
-            status.settled = status.settled + 1 if close else 0
-        if status.settled >= cfg.settle_frames:
+        if is_settled(status.recent, cfg):
             X_WG = self._ee_pose.Eval(context)
             status.X_WG_converged = RigidTransform(X_WG)  # Eval hands out the cache itself
             status.converged_at = t
@@ -173,6 +195,35 @@ class SingleDemoServo(LeafSystem):
             go(Phase.REPLAY)
             return np.zeros(6)
         return self._twist_toward(context, error_px, angle)
+
+    def _lost_reason(self, status: ServoStatus) -> str:
+        cfg = self._config
+        reason = f"lost object: no grasp quality above {cfg.quality_threshold}"
+        if status.searches:
+            radius = cfg.search_rings * cfg.search_step
+            return f"{reason} after {status.searches} search(es) within {100 * radius:.0f} cm"
+        return f"{reason} for {cfg.lost_after:.1f} s"
+
+    def _search_step(self, context, status: ServoStatus, t: float, go) -> np.ndarray:
+        """Follow the spiral at search_speed; back to SERVO on the first sighting."""
+        cfg = self._config
+        activation: GraspActivation = self._activation.Eval(context)
+        if activation.valid and activation.peak_quality >= cfg.quality_threshold and activation.frame_time > status.phase_start:
+            status.last_seen = t
+            go(Phase.SERVO)
+            return np.zeros(6)
+        path = status.search_path
+        s = cfg.search_speed * (t - status.phase_start)
+        if s >= path_length(path):
+            go(Phase.FAILED, self._lost_reason(status))
+            return np.zeros(6)
+        point, direction = point_along(path, s)
+        X_WC = self._camera_pose.Eval(context)
+        v_xy = cfg.search_speed * direction + cfg.search_gain * (point - X_WC.translation()[:2])
+        speed = np.linalg.norm(v_xy)
+        if speed > 2.0 * cfg.search_speed:
+            v_xy *= 2.0 * cfg.search_speed / speed
+        return np.array([0.0, 0.0, 0.0, v_xy[0], v_xy[1], 0.0])  # pure translation: G moves as C
 
     def _twist_toward(self, context, error_px: np.ndarray, angle: float) -> np.ndarray:
         """Spatial velocity of G (about G's origin, in W) that moves the camera in its image
@@ -210,7 +261,7 @@ class SingleDemoServo(LeafSystem):
 
     def _calc_mode(self, context, output):
         phase = self._status_value(context).phase
-        if phase == Phase.SERVO:
+        if phase in (Phase.SERVO, Phase.SEARCH):
             output.set_value(EeCommandMode.TWIST)
         elif phase in (Phase.REPLAY, Phase.CLOSE, Phase.LIFT, Phase.DONE) and self._status_value(context).target is not None:
             output.set_value(EeCommandMode.POSE)
@@ -222,3 +273,48 @@ class SingleDemoServo(LeafSystem):
         closing = phase in (Phase.CLOSE, Phase.LIFT, Phase.DONE)
         width = self._demo.grasp_width if closing else self._demo.open_width
         output.SetFromVector([width, self._demo.grasp_force])
+
+
+def search_spiral(origin_xy: np.ndarray, config: ServoConfig) -> np.ndarray:
+    """(n, 2) world xy: from `origin_xy` out to square rings of half-side step, 2 step, ...,
+    each walked once round (corners and edge midpoints), ending where the next ring starts."""
+    points = [np.asarray(origin_xy, float)]
+    unit = [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1), (1, 0)]
+    for ring in range(1, config.search_rings + 1):
+        d = ring * config.search_step
+        points += [origin_xy + d * np.array(u, float) for u in unit]
+    return np.array(points)
+
+
+def path_length(path: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+
+
+def point_along(path: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The point at arc length s along the polyline, and the unit direction there."""
+    for a, b in zip(path[:-1], path[1:]):
+        seg = float(np.linalg.norm(b - a))
+        if seg > 0 and s <= seg:
+            return a + (b - a) * (s / seg), (b - a) / seg
+        s -= seg
+    return path[-1], np.zeros(2)
+
+
+def grasp_angle_difference(angle: float, reference: float) -> float:
+    """angle - reference for a two-finger grasp, which is the same turned by π: in [-π/2, π/2).
+    (Unwrapped, a reading of -137° against a demonstrated 0° would turn the wrist the long way
+    while +43° means the same grasp.)"""
+    return float((angle - reference + np.pi / 2) % np.pi - np.pi / 2)
+
+
+def is_settled(recent: tuple, config: ServoConfig) -> bool:
+    """Converged: over the last settle_frames frames, the mean image error and the mean angle
+    error are within tolerance, and no single frame strays beyond settle_spread times them."""
+    if len(recent) < config.settle_frames:
+        return False
+    errors = np.array(recent[-config.settle_frames:], float)
+    pixels, angles = np.linalg.norm(errors[:, :2], axis=1), np.abs(errors[:, 2])
+    return bool(np.linalg.norm(errors[:, :2].mean(axis=0)) < config.center_tolerance_px
+                and abs(errors[:, 2].mean()) < config.angle_tolerance
+                and pixels.max() < config.settle_spread * config.center_tolerance_px
+                and angles.max() < config.settle_spread * config.angle_tolerance)

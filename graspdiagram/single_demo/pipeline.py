@@ -255,7 +255,7 @@ def attempt_grasp(
     config: SingleDemoConfig = SingleDemoConfig(),
     meshcat=None,
     start_xy: tuple[float, float] | None = None,
-    time_limit: float = 40.0,
+    time_limit: float = 60.0,
 ) -> AttemptResult:
     """Starting at the demonstrated hover height and orientation with the camera above
     `start_xy` (default: the workspace centre), servo to the object with the trained network,
