@@ -223,3 +223,57 @@ def test_command_slots_and_spans():
     assert phrase_span("Hand me the Red, mug please", "red mug") == (12, 20)
     assert command_slots("What a nice day.") == []
     assert spelling_similarity("hand rush", "hair brush") > spelling_similarity("hand rush", "stapler")
+
+
+def test_command_slots_offer_the_plain_frame_after_the_verb():
+    from graspdiagram.language.rescore import command_slots
+
+    slots = {(s.prefix, s.suffix) for s in command_slots("Bring meat in the red mug.")}
+    assert {("Bring me the", "."), ("Bring the", "."), ("Bring", " in the red mug.")} <= slots
+    # "me" only for verbs that take a receiver; a learn gets the plain frame too.
+    assert ("Please grab me the", ".") not in {(s.prefix, s.suffix) for s in command_slots("Please grab a cop.")}
+    assert ("Robot, learn the", ".") in {(s.prefix, s.suffix) for s in command_slots("Robot, learn notebook.")}
+
+
+def test_a_heard_name_has_the_same_prior_as_a_name_put_in_its_place():
+    """A learn that was heard right ("glue stick") must not lose to a listed look-alike
+    ("lipstick") just because the candidate made from it carries the vocabulary's prior."""
+    from types import SimpleNamespace
+
+    from graspdiagram.language.intent import parse_command
+    from graspdiagram.language.rescore import HEARD, KNOWN, LISTED, CommandRecognizer
+
+    recognizer = CommandRecognizer(SimpleNamespace(name="stub"), vocabulary=["glue stick", "lipstick", "mug"])
+    assert recognizer.kind_of(parse_command("Learn this, glue stick."), known=[]) == LISTED
+    assert recognizer.kind_of(parse_command("Learn the ukulele."), known=[]) == HEARD
+    assert recognizer.kind_of(parse_command("Pick up the mug."), known=["mug"]) == KNOWN
+    assert recognizer.kind_of(parse_command("Pick up the lipstick."), known=["mug"]) == HEARD
+
+
+def test_frame_slots_keep_the_wake_word():
+    from graspdiagram.language.rescore import COMMAND_FRAMES, frame_slots
+
+    slots = frame_slots("Robot, rampless crew driver.")
+    assert len(slots) == len(COMMAND_FRAMES)
+    assert ("Robot, grab the", ".", "pick", "rampless crew driver") in {(s.prefix, s.suffix, s.intent, s.heard) for s in slots}
+    assert {s.prefix for s in frame_slots("A bit of a tape measure up.")} >= {"Pick up the", "Pick the", "Learn the"}
+
+
+@needs_espeak
+@pytest.mark.parametrize("text", ["what a lovely day it is today", "robot, how are you doing?"])
+def test_rescoring_does_not_turn_small_talk_into_a_command(command_recognizer, text):
+    """Command frames are tried when no hypothesis holds a command; a sentence that is none
+    must stay none rather than become a pick of a stored name."""
+    from graspdiagram.language.intent import parse_command
+
+    names = ["cup", "mug", "screwdriver", "water bottle", "toy"]
+    transcript = command_recognizer.transcribe(synthesize(text, "en-us", 160), names)
+    assert parse_command(transcript.text).intent == "unknown", transcript
+
+
+def test_a_hypothesis_that_repeats_one_sentence_is_collapsed():
+    from graspdiagram.language.asr import collapse_repeats
+
+    assert collapse_repeats("Please learn the marker. Please learn the marker. please learn the marker") == "Please learn the marker."
+    assert collapse_repeats("Pick up the cup. Then the mug.") == "Pick up the cup. Then the mug."
+    assert collapse_repeats("Robot, grab the screwdriver.") == "Robot, grab the screwdriver."

@@ -91,6 +91,7 @@ class VoiceBenchConfig:
     pick_fraction: float = 0.625
     seed: int = 0
     model_dir: str | None = None
+    window_s: float = 30.0  # the encoder's audio window (WhisperConfig.window_s)
     threshold: float = 0.6
     known_objects: tuple[str, ...] = KNOWN_OBJECTS
     new_objects: tuple[str, ...] = NEW_OBJECTS
@@ -202,7 +203,7 @@ def make_recognizer(config: VoiceBenchConfig):
     from graspdiagram.language.asr import WhisperConfig, WhisperRecognizer
     from graspdiagram.language.rescore import CommandRecognizer
 
-    whisper = WhisperRecognizer(WhisperConfig(model_dir=config.model_dir))
+    whisper = WhisperRecognizer(WhisperConfig(model_dir=config.model_dir, window_s=config.window_s))
     return CommandRecognizer(whisper).load() if config.rescore else whisper
 
 

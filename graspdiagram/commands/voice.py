@@ -26,6 +26,7 @@ def register(sub, bench_sub) -> None:
     hear.add_argument("--model", metavar="DIR",
                       help="faster-whisper model folder, e.g. Whisper base (default: tiny.en)")
     hear.add_argument("--threshold", type=float, default=0.6, help="cosine similarity to accept a match (0.6)")
+    _add_window_option(hear)
     hear.add_argument("--no-rescore", action="store_true",
                       help="take Whisper's free transcript as it is (no rescoring of command candidates)")
     hear.set_defaults(func=run_hear)
@@ -43,8 +44,15 @@ def register(sub, bench_sub) -> None:
     bench.add_argument("--seed", type=int, help="default: the set's (bench 0, dev 100)")
     bench.add_argument("--model", metavar="DIR", help="faster-whisper model folder (default: tiny.en)")
     bench.add_argument("--threshold", type=float, default=0.6)
+    _add_window_option(bench)
     bench.add_argument("--no-rescore", action="store_true", help="the free beam search alone, for comparison")
     bench.set_defaults(func=run_bench_voice)
+
+
+def _add_window_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--window", type=float, metavar="SECONDS", default=30.0,
+                        help="audio window Whisper's encoder sees: 30 (its native one, default) or "
+                             "less, e.g. 10: about twice as fast end to end (README: voice results)")
 
 
 def _store_for(path: str | None):
@@ -69,7 +77,7 @@ def run_hear(args: argparse.Namespace) -> int:
     if (args.file is None) == (args.mic is None):
         raise AudioError("give either an audio FILE or --mic SECONDS", "e.g. graspdiagram hear command.wav")
     clip = audio.load_audio(args.file) if args.file else audio.record_microphone(args.mic)
-    recognizer = WhisperRecognizer(WhisperConfig(model_dir=args.model))
+    recognizer = WhisperRecognizer(WhisperConfig(model_dir=args.model, window_s=args.window))
     if not args.no_rescore:
         recognizer = CommandRecognizer(recognizer)
     store = _store_for(args.store)
@@ -129,7 +137,7 @@ def run_bench_voice(args: argparse.Namespace) -> int:
                  speeds_wpm=tuple(args.speeds) if args.speeds else None,
                  commands_per_condition=args.per_condition, seed=args.seed)
     overrides = dict({k: v for k, v in given.items() if v is not None},
-                     snr_db=tuple(_snr(s) for s in args.snr), model_dir=args.model, threshold=args.threshold,
+                     snr_db=tuple(_snr(s) for s in args.snr), model_dir=args.model, window_s=args.window, threshold=args.threshold,
                      rescore=not args.no_rescore)
     config = dev_config(**overrides) if args.set == "dev" else VoiceBenchConfig(**overrides)
     report = run_voice_bench(config, progress=sys.stderr.isatty())

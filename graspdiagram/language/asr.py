@@ -9,6 +9,7 @@ store's object names as hotwords, so that a newly learned name is heard right ne
 
 from __future__ import annotations
 
+import re
 import threading
 import time
 from dataclasses import dataclass
@@ -66,7 +67,10 @@ class WhisperConfig:
     n_best_margin: float = 0.15  # ... only those this close to the best (mean log-prob per token)
     max_new_tokens: int = 64  # a command is a sentence
     # Audio window the encoder sees: Whisper is trained on 30 s; a shorter one (padded past the
-    # clip, never shorter than the clip + 1 s) runs the encoder several times faster.
+    # clip, never shorter than the clip + 1 s) runs the encoder several times faster. 10 s, on
+    # the voice benchmark's dev set: as many commands right, fewer wrong actions, 0.59 s vs 0.85 s
+    # median latency; on the reported set 2.6 points fewer right, and the free beam search
+    # alone mishears more clean commands. So 30 s stays the default and 10 s an option.
     window_s: float = 30.0
 
 
@@ -184,7 +188,7 @@ class WhisperRecognizer:
             suppress_tokens=list(get_suppressed_tokens(tokenizer, [-1])),
             max_length=min(model.max_length, len(prompt) + self.config.max_new_tokens),
         )[0]
-        texts = [tokenizer.decode(ids).strip() for ids in result.sequences_ids]
+        texts = [collapse_repeats(tokenizer.decode(ids).strip()) for ids in result.sequences_ids]
         return texts, [float(s) for s in result.scores], float(result.no_speech_prob)
 
     def transcribe(self, clip: AudioClip, hotwords: Sequence[str] = ()) -> Transcript:
@@ -210,6 +214,16 @@ class Decoding:
     encoder_output: object  # ctranslate2.StorageView (1, frames, width)
     seconds: float
     dropped_prompt_copies: int = 0
+
+
+def collapse_repeats(text: str) -> str:
+    """One sentence for a hypothesis that only says the same sentence again and again ("Pick
+    up the cup. Pick up the cup."): with a window shorter than Whisper's 30 s, the decoder
+    tends to fill the silence after a short command with copies of it."""
+    sentences = [x.strip() for x in re.findall(r"[^.?!]+[.?!]*", text) if x.strip()]
+    if len(sentences) > 1 and len({_squash(x) for x in sentences}) == 1:
+        return sentences[0]
+    return text
 
 
 def _squash(text: str) -> str:

@@ -29,6 +29,7 @@ class Command:
     object: str  # the object phrase, lower case ("" when none)
     text: str = ""  # the transcript it came from
     verb: str = ""  # the verb pattern that matched
+    verb_words: tuple[str, ...] = ()  # the words that matched it, as said ("brings", "up")
     reason: str = ""  # why the intent is unknown (or the object empty)
 
 
@@ -71,6 +72,7 @@ _TRAILERS = [
     # the wake word at the end only after politeness: "the toy robot" is an object
     *((w, "robot") for w in ("please", "thanks", "now", "ok", "you", "then", "again")),
 ]
+TRAILER_WORDS = frozenset(w for phrase in _TRAILERS for w in phrase)
 # A place phrase after the object ("the mug on the table") starts with one of these.
 _PLACE_PREPOSITIONS = {
     "from", "off", "on", "at", "to", "over", "into", "onto", "near", "next", "beside",
@@ -167,6 +169,8 @@ PATTERNS: list[_Pattern] = [
     _pattern("new thing", LEARN, inflect=False),
 ]
 _PICK_PATTERNS = [p for p in PATTERNS if p.intent == PICK]
+# Pick verbs that take the receiver before the object ("bring me the X", "hand us the X").
+DATIVE_VERBS = frozenset({"bring", "hand", "give", "get", "pass", "fetch"})
 
 
 # ---- tokens -----------------------------------------------------------------------------------
@@ -343,7 +347,8 @@ def parse_command(text: str) -> Command:
     before = tokens[clause_start:i]
     if any(t in _NEGATIONS for t in before):
         return Command(UNKNOWN, "", text, verb=pattern.name, reason="the command is negated")
+    said = tuple(tokens[i:i + n])
     words = _object_phrase(tokens, i + n, pattern.intent)
     if not words:
-        return Command(pattern.intent, "", text, verb=pattern.name, reason="no object named")
-    return Command(pattern.intent, " ".join(words), text, verb=pattern.name)
+        return Command(pattern.intent, "", text, verb=pattern.name, verb_words=said, reason="no object named")
+    return Command(pattern.intent, " ".join(words), text, verb=pattern.name, verb_words=said)

@@ -12,6 +12,10 @@ guess freely, yet the right sentence is often nearly as likely to it once it is 
 3. every candidate and every original hypothesis is scored by Whisper's decoder on the same
    audio (log P(text | audio), teacher forced, whisper_decoder.py), plus a log-prior bonus
    for a stored name in a pick and for a vocabulary name in a learn;
+   when no hypothesis holds a command at all ("A bit of a tape measure up."), the plain
+   command frames (COMMAND_FRAMES: "pick up the _", "learn the _", ...) take their place,
+   after the hypothesis's wake word if it has one, so a command that the beam lost
+   entirely can still be found; a sentence that is no command stays far less likely as one;
 4. the best one wins; a free-form hypothesis wins when the audio says it more clearly than
    any known or listed name ("pick up the laptop" stays unknown; a learn of "ukulele" stays
    "ukulele"). When the best and the best candidate for *another* object are closer than
@@ -21,7 +25,8 @@ guess freely, yet the right sentence is often nearly as likely to it once it is 
 The bonuses and the margin were chosen on the voice benchmark's development set (`graspdiagram
 bench voice --set dev`: other voices, names and phrasings than the reported set), tiny.en:
 free beam search 0.504 right / 0.300 refused / 0.196 wrong action; rescored 0.575 / 0.342 /
-0.083 (scored without the prompt: 0.554 / 0.346 / 0.100). The bonuses are large (4 and 6
+0.083 (scored without the prompt: 0.554 / 0.346 / 0.100); with the verb-frame slots, the
+command-frame fallback and a heard name's own prior (added later) 0.588 / 0.325 / 0.087. The bonuses are large (4 and 6
 nats) because tiny.en, once it has misheard an espeak voice, finds the right sentence far
 less likely than its own mishearing; the pick bonus stops short of forcing an unknown name
 onto a stored one (10 picks of objects not in the store, dev voices: the heard sentence led
@@ -40,7 +45,7 @@ import numpy as np
 
 from graspdiagram.language.asr import Decoding, Transcript, WhisperRecognizer
 from graspdiagram.language.audio import AudioClip
-from graspdiagram.language.intent import LEARN, PICK, parse_command
+from graspdiagram.language.intent import DATIVE_VERBS, LEARN, PICK, TRAILER_WORDS, parse_command
 from graspdiagram.language.object_vocabulary import object_vocabulary
 
 HEARD, KNOWN, LISTED = "heard", "known", "listed"  # where a candidate's object comes from
@@ -54,6 +59,7 @@ class RescoreConfig:
     max_hypotheses: int = 3  # n-best hypotheses that candidates are made from
     shortlist: int = 8  # vocabulary names per hypothesis, by spelling and by acoustics each
     max_known: int = 40  # store names per hypothesis (shortlisted the same way beyond this)
+    command_frames: bool = True  # the fallback of step 2 for hypotheses without a command
     # Score with the beam's own context (command prompt + store names) rather than none: the
     # context is part of what the recognizer believes.
     score_with_prompt: bool = True
@@ -106,7 +112,9 @@ class _Slot:
 
 def command_slots(text: str) -> list[_Slot]:
     """Where a hypothesis names its object: the text around the phrase, as heard and with
-    "the" before it ("Please remember, not hand phone." -> "Please remember the _.")."""
+    "the" before it ("Please remember, not hand phone." -> "Please remember the _."); and
+    right after the verb in the plain command frame, in case the words between were misheard
+    ("Bring meat in the red mug." -> "Bring me the _.", "Bring the _.")."""
     command = parse_command(text)
     if command.intent not in (PICK, LEARN) or not command.object:
         return []
@@ -117,6 +125,44 @@ def command_slots(text: str) -> list[_Slot]:
     slots = [_Slot(before, after, command.intent, command.object)]
     if not re.search(r"\bthe$", before, flags=re.IGNORECASE):
         slots.append(_Slot(re.sub(r"[\s,:;\-]+$", "", before) + " the", after, command.intent, command.object))
+    verb = phrase_span(text[: span[0]], " ".join(command.verb_words))
+    # Only where more was heard than the frame holds: words between the verb and the object
+    # beyond "me the", or words after the object ("... meat in the red mug.").
+    between = re.findall(r"[a-z']+", text[verb[1]: span[0]].lower()) if verb is not None else []
+    extra = set(between) - {"me", "the", "a", "an", "up", "us"} or set(re.findall(r"[a-z']+", after.lower())) - TRAILER_WORDS
+    if verb is not None and extra:
+        said = text[: verb[1]]
+        end = re.search(r"[.?!]*\s*$", text).group().strip()
+        frames = [" the"] + ([" me the"] if command.intent == PICK and command.verb_words[0] in DATIVE_VERBS else [])
+        slots += [_Slot(said + frame, end, command.intent, command.object) for frame in frames]
+    unique = {(slot.prefix, slot.suffix): slot for slot in slots}
+    return list(unique.values())
+
+
+# The plain frames of a command: (text before the object, text after it, intent).
+COMMAND_FRAMES = (
+    ("pick up the", ".", PICK), ("pick the", " up.", PICK), ("grab the", ".", PICK),
+    ("take the", ".", PICK), ("get the", ".", PICK), ("bring me the", ".", PICK),
+    ("hand me the", ".", PICK), ("give me the", ".", PICK),
+    ("learn the", ".", LEARN), ("learn", ".", LEARN), ("this is a", ".", LEARN),
+    ("remember the", ".", LEARN),
+)
+_WAKE_WORDS = {"robot", "please", "hey", "ok", "okay", "now", "so"}
+
+
+def frame_slots(text: str) -> list[_Slot]:
+    """COMMAND_FRAMES as slots, after the hypothesis's leading wake words ("Robot, rampless
+    crew driver." -> "Robot, pick up the _.", ...); "heard" is the rest of the hypothesis."""
+    head, sep, rest = text.partition(",")
+    words = re.findall(r"[a-z']+", head.lower())
+    if sep and words and all(w in _WAKE_WORDS for w in words):
+        lead, heard = head.strip() + ", ", rest.strip()
+    else:
+        lead, heard = "", text.strip()
+    slots = []
+    for before, after, intent in COMMAND_FRAMES:
+        prefix = lead + before if lead else before[0].upper() + before[1:]
+        slots.append(_Slot(prefix, after, intent, re.sub(r"[^\w\s'-]", "", heard).lower()))
     return slots
 
 
@@ -132,6 +178,7 @@ class CommandRecognizer:
         self.whisper = whisper or WhisperRecognizer()
         self.config = config
         self.vocabulary = tuple(vocabulary) if vocabulary is not None else object_vocabulary()
+        self._vocabulary_set = frozenset(self.vocabulary)
         self.name = f"{self.whisper.name}+rescore"
         self._bf16 = bf16
         self._decoder = None
@@ -172,20 +219,36 @@ class CommandRecognizer:
         heard_scores = dec.score(state, [encode(h) + [tok.eot] for h in hypotheses])
         for text, score in zip(hypotheses, heard_scores):
             command = parse_command(text)
-            kind = KNOWN if command.intent == PICK and command.object in known else HEARD
-            out[text] = Candidate(text, command.intent, command.object, kind, float(score))
-        for hypothesis in hypotheses:
-            for slot in command_slots(hypothesis):
-                slot_state = dec.extend(state, encode(slot.prefix))
-                names = self._names_for(slot, known, slot_state, encode)
-                texts = [f"{slot.prefix} {name}{slot.suffix}" for name, _ in names]
-                fresh = [(t, n, k) for t, (n, k) in zip(texts, names) if t not in out]
-                if not fresh:
-                    continue
-                scores = dec.score(slot_state, [encode(f"{n}{slot.suffix}") + [tok.eot] for _, n, _ in fresh])
-                for (text, name, kind), score in zip(fresh, scores):
-                    out[text] = Candidate(text, slot.intent, name, kind, slot_state.prefix_score + float(score))
+            out[text] = Candidate(text, command.intent, command.object, self.kind_of(command, known), float(score))
+        slots = [slot for h in hypotheses for slot in command_slots(h)]
+        if not slots and self.config.command_frames:  # the best hypothesis's words only
+            slots = frame_slots(hypotheses[0])
+        seen_slots = set()
+        for slot in slots:
+            # A pick's names do not depend on what was heard (all stored names, when few).
+            key = (slot.prefix, slot.suffix, slot.heard if slot.intent == LEARN or len(known) > self.config.max_known else "")
+            if key in seen_slots:
+                continue
+            seen_slots.add(key)
+            slot_state = dec.extend(state, encode(slot.prefix))
+            names = self._names_for(slot, known, slot_state, encode)
+            texts = [f"{slot.prefix} {name}{slot.suffix}" for name, _ in names]
+            fresh = [(t, n, k) for t, (n, k) in zip(texts, names) if t not in out]
+            if not fresh:
+                continue
+            scores = dec.score(slot_state, [encode(f"{n}{slot.suffix}") + [tok.eot] for _, n, _ in fresh])
+            for (text, name, kind), score in zip(fresh, scores):
+                out[text] = Candidate(text, slot.intent, name, kind, slot_state.prefix_score + float(score))
         return sorted(out.values(), key=lambda c: -c.score)
+
+    def kind_of(self, command, known: list[str]) -> str:
+        """Where a heard hypothesis's object stands, as for a candidate made from it: a heard
+        "glue stick" is as listed as a "lipstick" put in its place, so it gets the same prior."""
+        if command.object in known and command.intent in (PICK, LEARN):
+            return KNOWN
+        if command.intent == LEARN and command.object in self._vocabulary_set:
+            return LISTED
+        return HEARD
 
     def _names_for(self, slot: _Slot, known: list[str], state, encode) -> list[tuple[str, str]]:
         """(name, kind) to put in the slot: the store's names for a pick; for a learn, a
