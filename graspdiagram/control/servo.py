@@ -176,6 +176,7 @@ class SingleDemoServo(LeafSystem):
             if t - status.last_seen > cfg.lost_after:
                 if cfg.search_rings > 0 and status.searches < cfg.max_searches:
                     status.searches += 1
+                    status.recent = ()  # what was seen before the search does not count after it
                     status.search_path = search_spiral(self._camera_pose.Eval(context).translation()[:2], cfg)
                     go(Phase.SEARCH)
                 else:

@@ -6,9 +6,10 @@
   nothing is unpickled). `freeze` blocks (of 16) are the frozen trunk, never shipped (they come
   from the package); the rest and the 1x1 head conv are each net's own tail. The default,
   freeze=17, freezes all of it, for speed: on these 2 CPU cores the head then trains on
-  tens of thousands of pairs per minute. Trainable last blocks (freeze=15) learn a little more
-  per pair but take about twice as long per step (models/cpcvv/README.md). Each net's own part
-  is then a linear projection of the pooled features (`projection`, 0 for none).
+  tens of thousands of pairs per minute. A trainable last block (freeze=15) learns more (+2-3
+  points one-shot) at about a tenth of the steps per second; the shipped weights use it
+  (models/cpcvv/README.md). Each net's own part is then a linear projection of the pooled
+  features (`projection`, 0 for none).
 - convnext_small (the paper's): torchvision's architecture; weights only from a file the user
   gives (no download). Without weights it is randomly initialised, nothing is frozen (a random
   frozen trunk would be useless) and a warning says accuracy will be poor.
