@@ -137,8 +137,8 @@ def run_bench_voice(args: argparse.Namespace) -> int:
                  speeds_wpm=tuple(args.speeds) if args.speeds else None,
                  commands_per_condition=args.per_condition, seed=args.seed)
     overrides = dict({k: v for k, v in given.items() if v is not None},
-                     snr_db=tuple(_snr(s) for s in args.snr), model_dir=args.model, window_s=args.window, threshold=args.threshold,
-                     rescore=not args.no_rescore)
+                     snr_db=tuple(_snr(s) for s in args.snr), model_dir=args.model, window_s=args.window,
+                     threshold=args.threshold, rescore=not args.no_rescore)
     config = dev_config(**overrides) if args.set == "dev" else VoiceBenchConfig(**overrides)
     report = run_voice_bench(config, progress=sys.stderr.isatty())
     report["load_average"] = os.getloadavg()
