@@ -213,12 +213,11 @@ class SingleDemoServo(LeafSystem):
             status.last_seen = t
             go(Phase.SERVO)
             return np.zeros(6)
-        path = status.search_path
-        s = cfg.search_speed * (t - status.phase_start)
-        if s >= path_length(path):
+        along = point_along(status.search_path, cfg.search_speed * (t - status.phase_start))
+        if along is None:  # the spiral is done
             go(Phase.FAILED, self._lost_reason(status))
             return np.zeros(6)
-        point, direction = point_along(path, s)
+        point, direction = along
         X_WC = self._camera_pose.Eval(context)
         v_xy = cfg.search_speed * direction + cfg.search_gain * (point - X_WC.translation()[:2])
         speed = np.linalg.norm(v_xy)
@@ -287,18 +286,15 @@ def search_spiral(origin_xy: np.ndarray, config: ServoConfig) -> np.ndarray:
     return np.array(points)
 
 
-def path_length(path: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
-
-
-def point_along(path: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
-    """The point at arc length s along the polyline, and the unit direction there."""
+def point_along(path: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """The point at arc length s along the polyline and the unit direction there; None past
+    its end."""
     for a, b in zip(path[:-1], path[1:]):
         seg = float(np.linalg.norm(b - a))
-        if seg > 0 and s <= seg:
+        if seg > 0 and s < seg:
             return a + (b - a) * (s / seg), (b - a) / seg
         s -= seg
-    return path[-1], np.zeros(2)
+    return None
 
 
 def grasp_angle_difference(angle: float, reference: float) -> float:

@@ -15,7 +15,6 @@ parser) and normals added to OBJs that lack them (Drake refuses those).
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import shutil
@@ -29,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from graspdiagram.data.fss import write_fss_class, complete_class_dir
-from graspdiagram.atomic import write_text
+from graspdiagram.atomic import write_json, write_text
 from graspdiagram.data.meshes import add_obj_normals
 from graspdiagram.errors import ModelFileError
 
@@ -234,7 +233,7 @@ class SceneBatch:
         for instances in self.instances:
             pts = self._model_points(plant, tmp_ctx, inspector, instances)
             if len(pts) == 0:
-                raise ModelFileError(f"model has no visual geometry", "add <visual> elements")
+                raise ModelFileError("model has no visual geometry", "add <visual> elements")
             lo, hi = pts.min(0), pts.max(0)
             c = (lo + hi) / 2
             centres.append(c)
@@ -472,7 +471,7 @@ def render_models(models: list[ModelSource], models_root: Path, out_root: Path,
         "seconds": round(report.seconds, 1),
         **(manifest_extra or {}),
     }
-    write_text(out_root / "render_manifest.json", json.dumps(manifest, indent=1))
+    write_json(out_root / "render_manifest.json", manifest, indent=1)
     return report
 
 
