@@ -176,6 +176,45 @@ def test_torch_decoder_follows_ctranslate2(recognizer):
     other = tok.encode(" Please robot, pick up the hammer.") + [tok.eot]
     scores = decoder.score(decoder.prepare(np.asarray(encoded), prompt), [greedy, other])
     assert abs(scores[0] - state.prefix_score) < 0.15 and scores[0] > scores[1] + 3
+    # several prefixes of different lengths in one pass: each as if extended alone, token by token
+    start = decoder.prepare(np.asarray(encoded), prompt)
+    short, long_ = greedy[:2], greedy[:5]
+    together = decoder.extend_many(start, [long_, [], short])
+    assert together[1] is start
+    for prefix, state in ((long_, together[0]), (short, together[2])):
+        alone = start
+        for token in prefix:
+            alone = decoder.extend(alone, [token])
+        assert state.prompt_length == alone.prompt_length
+        assert abs(state.prefix_score - alone.prefix_score) < 1e-3
+        assert float((state.last_logprobs - alone.last_logprobs).abs().max()) < 1e-3
+
+
+@needs_espeak
+def test_torch_encoder_is_the_same_network_as_ctranslate2s(recognizer):
+    """The torch encoder in float32 reproduces CTranslate2's int8 encoder within int8's own
+    error; bfloat16 stays close to float32; a recognizer on either encoder hears a clean command."""
+    import numpy as np
+    from faster_whisper.audio import pad_or_trim
+
+    from graspdiagram.language.asr import WhisperConfig, WhisperRecognizer
+    from graspdiagram.language.whisper_encoder import WhisperAudioEncoder
+
+    model = recognizer.load()
+    clip = synthesize("robot, grab the spoon", "en-us", 150)
+    features = pad_or_trim(model.feature_extractor(clip.samples))
+    reference = np.asarray(model.encode(features))  # CTranslate2's own encoder, int8
+    full = WhisperAudioEncoder(recognizer.model_dir, bf16=False)(features)
+    half = WhisperAudioEncoder(recognizer.model_dir, bf16=True)(features)
+    relative = lambda a, b: float(np.abs(a - b).mean() / np.abs(b).mean())  # noqa: E731
+    assert full.shape == reference.shape == (1, 1500, 384)
+    assert relative(full, reference) < 0.1  # int8 quantisation: ~0.055
+    assert relative(half, full) < 0.03  # bf16: ~0.013
+    for encoder in ("torch", "ctranslate2"):
+        heard = WhisperRecognizer(WhisperConfig(encoder=encoder)).transcribe(clip).text.lower()
+        assert "grab" in heard and "spoon" in heard, (encoder, heard)
+    with pytest.raises(ValueError, match="unknown Whisper encoder"):
+        WhisperRecognizer(WhisperConfig(encoder="onnx"))
 
 
 @pytest.fixture(scope="module")
@@ -214,6 +253,57 @@ def test_rescoring_keeps_an_unknown_object_unknown(command_recognizer):
     assert (result.intent, result.object, result.match, result.ok) == ("pick", "laptop", None, False)
 
 
+@needs_espeak
+def test_pruning_hopeless_candidates_changes_no_choice(command_recognizer):
+    """Candidates dropped after their first token could neither have won nor come within the
+    ambiguity margin: the choice, its ambiguity and every kept score are the same as when
+    every candidate is scored to the end."""
+    from dataclasses import replace
+
+    from graspdiagram.language.rescore import CommandRecognizer
+
+    names = ["cup", "cap", "mug", "jug", "stapler", "glue stick", "screwdriver", "water bottle"]
+    exhaustive = CommandRecognizer(command_recognizer.whisper, replace(command_recognizer.config, prune=False),
+                                   command_recognizer.vocabulary).load()
+    pruned_any = False
+    for text, voice in (("could you grab the cap?", "en-gb"), ("robot, learn the rubber duck", "en-us"),
+                        ("bring me the glue stick", "en-gb")):
+        decoding = command_recognizer.whisper.decode(synthesize(text, voice, 170), names)
+        kept = command_recognizer.score_candidates(decoding, names)
+        every = exhaustive.score_candidates(decoding, names)
+        assert {c.text for c in kept} <= {c.text for c in every}
+        scores = {c.text: c.score for c in every}
+        assert all(abs(c.score - scores[c.text]) < 1e-3 for c in kept)
+        a, b = command_recognizer.choose(decoding, kept), exhaustive.choose(decoding, every)
+        assert (a.text, a.ambiguous) == (b.text, b.ambiguous), text
+        pruned_any |= len(kept) < len(every)
+    assert pruned_any
+
+
+@needs_espeak
+def test_an_unsure_first_pass_is_heard_again_in_the_full_window(command_recognizer):
+    names = ["cup", "mug", "screwdriver", "water bottle"]
+    sure = command_recognizer.transcribe(synthesize("please pick up the screwdriver", "en-us", 160), names)
+    assert "screwdriver" in sure.text.lower() and sure.window_s == 10.0
+    unsure = command_recognizer.transcribe(synthesize("please pick up the laptop", "en-us", 160), names)
+    assert unsure.window_s == 30.0
+
+
+def test_sure_means_a_command_on_a_stored_or_listed_name_without_rival():
+    from graspdiagram.language.asr import Transcript
+    from graspdiagram.language.rescore import HEARD, KNOWN, LISTED, Candidate, CommandRecognizer
+
+    def sure(kind, intent="pick", obj="mug", ambiguous=()):
+        text = f"{intent} the {obj}"
+        return CommandRecognizer.is_sure(Transcript(text=text, ambiguous=ambiguous),
+                                         [Candidate(text, intent, obj, kind, -3.0)])
+
+    assert sure(KNOWN) and sure(LISTED, "learn") and sure(KNOWN, "learn")
+    assert not sure(HEARD) and not sure(HEARD, "learn", "rubber nut")
+    assert not sure(KNOWN, ambiguous=("mug", "jug")) and not sure(KNOWN, "unknown", "")
+    assert not CommandRecognizer.is_sure(Transcript(text="hello"), [])
+
+
 def test_command_slots_and_spans():
     from graspdiagram.language.rescore import command_slots, phrase_span, spelling_similarity
 
@@ -233,6 +323,16 @@ def test_command_slots_offer_the_plain_frame_after_the_verb():
     # "me" only for verbs that take a receiver; a learn gets the plain frame too.
     assert ("Please grab me the", ".") not in {(s.prefix, s.suffix) for s in command_slots("Please grab a cop.")}
     assert ("Robot, learn the", ".") in {(s.prefix, s.suffix) for s in command_slots("Robot, learn notebook.")}
+
+
+def test_command_slots_put_the_in_place_of_a_heard_determiner_and_restore_pick_up():
+    from graspdiagram.language.rescore import command_slots
+
+    slots = {(s.prefix, s.suffix) for s in command_slots("Robot, pick my tape measure up please.")}
+    assert ("Robot, pick the", " up please.") in slots and not any(p.endswith("my the") for p, _ in slots)
+    # "pick" heard without its particle: the particle may come after the object
+    assert ("Pick the", " up.") in {(s.prefix, s.suffix) for s in command_slots("Pick message or not.")}
+    assert all(suffix == "." for _, suffix in {(s.prefix, s.suffix) for s in command_slots("Pick up the toy.")})
 
 
 def test_a_heard_name_has_the_same_prior_as_a_name_put_in_its_place():

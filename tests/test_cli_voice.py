@@ -163,8 +163,12 @@ def test_bench_sets_are_disjoint_and_outcomes_are_counted():
     assert bench.outcome(learn, Interpretation(intent="learn", object="hand rush", ok=True)) == "wrong"
 
     rows = [dict(voice="en-us", wpm=150, snr_db=None, intent="pick", got_intent="pick", right=r == "right",
-                 outcome=r, latency_s=0.5, clip_s=2.0) for r in ("right", "right", "refused", "wrong")]
+                 outcome=r, latency_s=0.5, clip_s=2.0, window_s=w)
+            for r, w in (("right", 10.0), ("right", 10.0), ("refused", 30.0), ("wrong", 10.0))]
     config = bench.VoiceBenchConfig(voices=("en-us",), speeds_wpm=(150,), snr_db=(None,))
     report = bench.summarize(config, rows, "test")
     assert (report["accuracy"], report["refused_rate"], report["wrong_action_rate"]) == (0.5, 0.25, 0.25)
+    assert report["full_window_rate"] == 0.25  # the clip heard again in the 30 s window
     assert report["table"][0]["n"] == 4 and "refused" in bench.format_table(report)
+    one_pass = bench.summarize(bench.VoiceBenchConfig(first_window_s=None), rows, "test")
+    assert one_pass["full_window_rate"] is None

@@ -112,6 +112,15 @@ def test_unknown_commands_say_why():
     assert "negated" in parse_command("Please don't grab the scissors").reason
     assert "no learn or pick verb" in parse_command("hello robot").reason
     assert parse_command("Pick it up").reason == "no object named"
+    # function words alone are no name (a recognizer's filler for what it could not make out)
+    for text in ("Remember, remember, not.", "Remember not.", "Learn this and that.", "Pick up the one."):
+        assert parse_command(text).reason == "no object named", text
+
+
+def test_a_repeated_verb_is_not_part_of_the_name():
+    assert parse_command("Remember, remember the rubber duck.").object == "rubber duck"
+    assert parse_command("pick up pick up the mug").object == "mug"
+    assert parse_command("Pick up the pickle.").object == "pickle"
 
 
 def test_tokenize_expands_contractions_and_drops_fillers():

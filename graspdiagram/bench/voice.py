@@ -92,6 +92,9 @@ class VoiceBenchConfig:
     seed: int = 0
     model_dir: str | None = None
     window_s: float = 30.0  # the encoder's audio window (WhisperConfig.window_s)
+    first_window_s: float | None = 10.0  # a faster first pass (RescoreConfig.first_window_s)
+    encoder: str = "auto"  # WhisperConfig.encoder
+    denoise: bool = True  # WhisperConfig.denoise.enabled
     threshold: float = 0.6
     known_objects: tuple[str, ...] = KNOWN_OBJECTS
     new_objects: tuple[str, ...] = NEW_OBJECTS
@@ -201,10 +204,13 @@ def outcome(command: SpokenCommand, result) -> str:
 
 def make_recognizer(config: VoiceBenchConfig):
     from graspdiagram.language.asr import WhisperConfig, WhisperRecognizer
-    from graspdiagram.language.rescore import CommandRecognizer
+    from graspdiagram.language.denoise import DenoiseConfig
+    from graspdiagram.language.rescore import CommandRecognizer, RescoreConfig
 
-    whisper = WhisperRecognizer(WhisperConfig(model_dir=config.model_dir, window_s=config.window_s))
-    return CommandRecognizer(whisper).load() if config.rescore else whisper
+    whisper = WhisperRecognizer(WhisperConfig(model_dir=config.model_dir, window_s=config.window_s, encoder=config.encoder,
+                                              denoise=DenoiseConfig(enabled=config.denoise)))
+    rescore = RescoreConfig(first_window_s=config.first_window_s)
+    return CommandRecognizer(whisper, rescore).load() if config.rescore else whisper
 
 
 def run_voice_bench(config: VoiceBenchConfig = VoiceBenchConfig(), progress: bool = True,
@@ -241,7 +247,8 @@ def run_voice_bench(config: VoiceBenchConfig = VoiceBenchConfig(), progress: boo
                          ambiguous=list(transcript.ambiguous), got_intent=result.intent,
                          got_object=result.object, got_match=result.match, similarity=result.similarity,
                          message=result.message, right=command_is_right(command, result),
-                         outcome=outcome(command, result), latency_s=latency, clip_s=clip.seconds))
+                         outcome=outcome(command, result), latency_s=latency, clip_s=clip.seconds,
+                         window_s=transcript.window_s))
     return summarize(config, rows, getattr(recognizer, "name", type(recognizer).__name__))
 
 
@@ -276,6 +283,9 @@ def summarize(config: VoiceBenchConfig, rows: list[dict], recognizer_name: str) 
             "n_2s_clips": int(len(two_s)),
             "clip_s_median": float(np.median([r["clip_s"] for r in rows])) if rows else None,
         },
+        # clips that a first pass in a short window left unsure, heard again in the full one
+        "full_window_rate": _ratio(sum(r["window_s"] >= config.window_s for r in rows), len(rows))
+        if config.rescore and config.first_window_s and config.first_window_s < config.window_s else None,
         "errors": [r for r in rows if not r["right"]],
         "rows": rows,
     }
@@ -303,7 +313,9 @@ def format_table(report: dict) -> str:
                  f"(pick {report['accuracy_by_intent']['pick']}, learn {report['accuracy_by_intent']['learn']}); "
                  f"refused {report['refused_rate']:.3f}, wrong action {report['wrong_action_rate']:.3f}")
     lines.append(f"latency median {lat['median']:.3f} s (p90 {lat['p90']:.3f} s); "
-                 f"median on 1.5-2.5 s clips {lat['median_2s_clips']} s (n={lat['n_2s_clips']})")
+                 f"median on 1.5-2.5 s clips {lat['median_2s_clips'] or float('nan'):.3f} s (n={lat['n_2s_clips']})")
+    if report.get("full_window_rate") is not None:
+        lines.append(f"heard again in the full window: {report['full_window_rate']:.3f} of clips")
     return "\n".join(lines)
 
 

@@ -26,7 +26,7 @@ def register(sub, bench_sub) -> None:
     hear.add_argument("--model", metavar="DIR",
                       help="faster-whisper model folder, e.g. Whisper base (default: tiny.en)")
     hear.add_argument("--threshold", type=float, default=0.6, help="cosine similarity to accept a match (0.6)")
-    _add_window_option(hear)
+    _add_recognizer_options(hear)
     hear.add_argument("--no-rescore", action="store_true",
                       help="take Whisper's free transcript as it is (no rescoring of command candidates)")
     hear.set_defaults(func=run_hear)
@@ -44,15 +44,25 @@ def register(sub, bench_sub) -> None:
     bench.add_argument("--seed", type=int, help="default: the set's (bench 0, dev 100)")
     bench.add_argument("--model", metavar="DIR", help="faster-whisper model folder (default: tiny.en)")
     bench.add_argument("--threshold", type=float, default=0.6)
-    _add_window_option(bench)
+    _add_recognizer_options(bench)
     bench.add_argument("--no-rescore", action="store_true", help="the free beam search alone, for comparison")
     bench.set_defaults(func=run_bench_voice)
 
 
-def _add_window_option(parser: argparse.ArgumentParser) -> None:
+def _add_recognizer_options(parser: argparse.ArgumentParser) -> None:
+    from graspdiagram.language.asr import ENCODERS
+
     parser.add_argument("--window", type=float, metavar="SECONDS", default=30.0,
                         help="audio window Whisper's encoder sees: 30 (its native one, default) or "
-                             "less, e.g. 10: about twice as fast end to end (README: voice results)")
+                             "less, e.g. 10: faster, a little less accurate (README: voice results)")
+    parser.add_argument("--first-window", type=float, metavar="SECONDS", default=10.0,
+                        help="hear first in this shorter window, again in --window only when the first "
+                             "pass gives no sure command (default 10; 0: one pass in --window)")
+    parser.add_argument("--encoder", choices=ENCODERS, default="auto",
+                        help="who runs Whisper's encoder: torch (bfloat16 or float32) or CTranslate2 int8; "
+                             "auto picks by the CPU's instructions (WhisperConfig.encoder)")
+    parser.add_argument("--no-denoise", action="store_true",
+                        help="recognise the audio as it is (no subtraction of steady background noise)")
 
 
 def _store_for(path: str | None):
@@ -70,16 +80,18 @@ def run_hear(args: argparse.Namespace) -> int:
     from graspdiagram.errors import AudioError
     from graspdiagram.language import audio
     from graspdiagram.language.asr import WhisperConfig, WhisperRecognizer
+    from graspdiagram.language.denoise import DenoiseConfig
     from graspdiagram.language.interpret import interpret_transcript
-    from graspdiagram.language.rescore import CommandRecognizer
+    from graspdiagram.language.rescore import CommandRecognizer, RescoreConfig
     from graspdiagram.language.semantic import default_encoder
 
     if (args.file is None) == (args.mic is None):
         raise AudioError("give either an audio FILE or --mic SECONDS", "e.g. graspdiagram hear command.wav")
     clip = audio.load_audio(args.file) if args.file else audio.record_microphone(args.mic)
-    recognizer = WhisperRecognizer(WhisperConfig(model_dir=args.model, window_s=args.window))
+    recognizer = WhisperRecognizer(WhisperConfig(model_dir=args.model, window_s=args.window, encoder=args.encoder,
+                                                 denoise=DenoiseConfig(enabled=not args.no_denoise)))
     if not args.no_rescore:
-        recognizer = CommandRecognizer(recognizer)
+        recognizer = CommandRecognizer(recognizer, RescoreConfig(first_window_s=args.first_window or None))
     store = _store_for(args.store)
     names, embeddings, encoder = [], None, None
     if store is not None:
@@ -138,7 +150,9 @@ def run_bench_voice(args: argparse.Namespace) -> int:
                  commands_per_condition=args.per_condition, seed=args.seed)
     overrides = dict({k: v for k, v in given.items() if v is not None},
                      snr_db=tuple(_snr(s) for s in args.snr), model_dir=args.model, window_s=args.window,
-                     threshold=args.threshold, rescore=not args.no_rescore)
+                     first_window_s=args.first_window or None,
+                     encoder=args.encoder, denoise=not args.no_denoise, threshold=args.threshold,
+                     rescore=not args.no_rescore)
     config = dev_config(**overrides) if args.set == "dev" else VoiceBenchConfig(**overrides)
     report = run_voice_bench(config, progress=sys.stderr.isatty())
     report["load_average"] = os.getloadavg()

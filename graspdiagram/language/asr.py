@@ -16,8 +16,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol, Sequence, runtime_checkable
 
+import numpy as np
+
 from graspdiagram.errors import AudioError, ModelFileError
 from graspdiagram.language.audio import TARGET_RATE, AudioClip
+from graspdiagram.language.denoise import DenoiseConfig, suppress_stationary_noise
 
 # Command phrasings for Whisper's context. Deliberately free of object names: a name here
 # would be "heard" in place of an unfamiliar one (measured: "tennis ball" became "hammer").
@@ -42,6 +45,7 @@ class Transcript:
     rescored: bool = False
     ambiguous: tuple[str, ...] = ()
     heard: str = ""
+    window_s: float = 0.0  # the encoder window of the pass that gave the text (0: not recorded)
 
 
 @runtime_checkable
@@ -67,11 +71,23 @@ class WhisperConfig:
     n_best_margin: float = 0.15  # ... only those this close to the best (mean log-prob per token)
     max_new_tokens: int = 64  # a command is a sentence
     # Audio window the encoder sees: Whisper is trained on 30 s; a shorter one (padded past the
-    # clip, never shorter than the clip + 1 s) runs the encoder several times faster. 10 s, on
-    # the voice benchmark's dev set: as many commands right, fewer wrong actions, 0.59 s vs 0.85 s
-    # median latency; on the reported set 2.6 points fewer right, and the free beam search
-    # alone mishears more clean commands. So 30 s stays the default and 10 s an option.
+    # clip, never shorter than the clip + 1 s) runs the encoder several times faster but hears
+    # a little worse (one 10 s pass, reported set: 92.2% vs 94.8% right). The rescoring
+    # recognizer gets most of both: a first pass in 10 s, a second in this window only where
+    # the first gives no sure command (rescore.RescoreConfig.first_window_s).
     window_s: float = 30.0
+    # Who runs the encoder: "ctranslate2" (int8), "torch" (whisper_encoder.py; bfloat16 where
+    # the CPU multiplies it natively, else float32), or "auto": torch where the CPU has bf16
+    # units (30 s window on 2 cores: 0.09 s vs CTranslate2's 0.24 s) or lacks int8 dot
+    # products (a Skylake Xeon: float32 0.5 s vs int8 0.8 s) and the model file holds
+    # unquantized weights; else CTranslate2 (int8 with VNNI, not measured here).
+    encoder: str = "auto"
+    # Steady background noise is subtracted from the clip first (denoise.py); clean audio
+    # passes unchanged.
+    denoise: DenoiseConfig = DenoiseConfig()
+
+
+ENCODERS = ("auto", "ctranslate2", "torch")
 
 
 def default_whisper_dir() -> Path:
@@ -109,7 +125,10 @@ class WhisperRecognizer:
         self.model_dir = check_whisper_dir(
             Path(config.model_dir) if config.model_dir else default_whisper_dir())
         self.name = f"whisper:{self.model_dir.name if config.model_dir else 'tiny.en'}"
+        if config.encoder not in ENCODERS:
+            raise ValueError(f"unknown Whisper encoder {config.encoder!r}; choose one of {', '.join(ENCODERS)}")
         self._model = None
+        self._encoder = None  # a WhisperAudioEncoder, when the torch encoder runs
         self._lock = threading.Lock()
 
     def load(self):
@@ -126,7 +145,28 @@ class WhisperRecognizer:
                 except (RuntimeError, ValueError, OSError) as err:
                     raise ModelFileError(f"cannot load the Whisper model in {self.model_dir} ({err})",
                                          "pass a faster-whisper (CTranslate2) model folder") from err
+                self._encoder = self._torch_encoder()
         return self._model
+
+    def _torch_encoder(self):
+        from graspdiagram.language.whisper_decoder import bf16_is_fast, int8_is_fast
+        from graspdiagram.language.whisper_encoder import WhisperAudioEncoder
+
+        choice = self.config.encoder
+        if choice == "ctranslate2" or choice == "auto" and int8_is_fast() and not bf16_is_fast():
+            return None
+        try:
+            return WhisperAudioEncoder(self.model_dir, threads=self.config.cpu_threads, bf16=bf16_is_fast())
+        except ModelFileError:
+            if choice == "torch":
+                raise
+            return None  # auto: e.g. an int8-quantized model file, which only CTranslate2 reads
+
+    def encode(self, features: np.ndarray):
+        """Encoder output (1, frames / 2, width) of a log-mel window: a numpy array from the
+        torch encoder, a ctranslate2.StorageView from CTranslate2's."""
+        model = self.load()
+        return model.encode(features) if self._encoder is None else self._encoder(features)
 
     def hotword_text(self, hotwords: Sequence[str]) -> str | None:
         words = [" ".join(w.split()) for w in hotwords if w and w.strip()]
@@ -134,10 +174,11 @@ class WhisperRecognizer:
             return None
         return ", ".join(dict.fromkeys(words[: self.config.max_hotwords]))
 
-    def decode(self, clip: AudioClip, hotwords: Sequence[str] = ()) -> "Decoding":
+    def decode(self, clip: AudioClip, hotwords: Sequence[str] = (), window_s: float | None = None) -> "Decoding":
         """One beam search over the clip (<= 30 s), keeping its n best hypotheses, and the
         encoder output (for rescoring). Hypotheses that only repeat the initial prompt are
         dropped; if nothing else is left, the clip is decoded again without the prompt.
+        `window_s` overrides the configured encoder window for this pass.
 
         faster-whisper's own transcribe() would return only the best one and may decode again
         at higher temperatures; a command is short, so one bounded pass is enough.
@@ -150,10 +191,12 @@ class WhisperRecognizer:
 
         start = time.perf_counter()
         tokenizer = self.tokenizer()
-        features = model.feature_extractor(clip.samples[: 30 * TARGET_RATE])
+        samples = suppress_stationary_noise(clip.samples[: 30 * TARGET_RATE], self.config.denoise)
+        features = model.feature_extractor(samples)
         needed = min(3000, features.shape[-1] + 100)  # 100 frames = 1 s of padding after the clip
-        frames = int(min(3000, max(round(self.config.window_s * 100), needed)))
-        encoded = model.encode(pad_or_trim(features, frames + frames % 2))
+        window = self.config.window_s if window_s is None else window_s
+        frames = int(min(3000, max(round(window * 100), needed)))
+        encoded = self.encode(pad_or_trim(features, frames + frames % 2))
         texts, scores, no_speech = self._beam(encoded, tokenizer, self.config.initial_prompt, hotwords)
         kept = [(t, s) for t, s in zip(texts, scores) if t and not copies_prompt(t, self.config.initial_prompt)]
         if not kept and texts and self.config.initial_prompt:
@@ -161,7 +204,8 @@ class WhisperRecognizer:
             kept = [(t, s) for t, s in zip(texts, scores) if t]
         return Decoding(texts=tuple(t for t, _ in kept), scores=tuple(s for _, s in kept),
                         no_speech_prob=no_speech, encoder_output=encoded,
-                        seconds=time.perf_counter() - start, dropped_prompt_copies=len(texts) - len(kept))
+                        seconds=time.perf_counter() - start, dropped_prompt_copies=len(texts) - len(kept),
+                        window_s=(frames + frames % 2) / 100)
 
     def tokenizer(self):
         from faster_whisper.tokenizer import Tokenizer
@@ -179,8 +223,12 @@ class WhisperRecognizer:
     def _beam(self, encoded, tokenizer, initial_prompt: str, hotwords: Sequence[str]):
         from faster_whisper.transcribe import get_suppressed_tokens
 
+        import ctranslate2
+
         model = self.load()
         prompt = self.prompt_tokens(tokenizer, initial_prompt, hotwords)
+        if isinstance(encoded, np.ndarray):  # shares the array's memory, which the caller holds
+            encoded = ctranslate2.StorageView.from_array(encoded)
         result = model.model.generate(
             encoded, [prompt], beam_size=self.config.beam_size,
             num_hypotheses=min(self.config.n_best, self.config.beam_size), return_scores=True,
@@ -201,6 +249,7 @@ class WhisperRecognizer:
             avg_logprob=scores[0] if scores else 0.0,
             alternatives=tuple(t for t, score in zip(texts[1:], scores[1:])
                                if scores[0] - score <= self.config.n_best_margin),
+            window_s=decoding.window_s,
         )
 
 
@@ -211,9 +260,10 @@ class Decoding:
     texts: tuple[str, ...]  # best first; prompt copies removed
     scores: tuple[float, ...]  # mean log-probability per token, as the beam ranked them
     no_speech_prob: float
-    encoder_output: object  # ctranslate2.StorageView (1, frames, width)
+    encoder_output: object  # ctranslate2.StorageView or numpy array (1, frames, width)
     seconds: float
     dropped_prompt_copies: int = 0
+    window_s: float = 0.0  # the encoder window it was heard in
 
 
 def collapse_repeats(text: str) -> str:

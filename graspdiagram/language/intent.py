@@ -87,6 +87,10 @@ _NAME_INTRODUCERS = [
     ("which", "is"), ("that", "is"), ("is",), ("the", "name"), ("name",),
 ]
 _NAMING_NOUNS = {"object", "thing", "item", "one", "new"}
+# No object is named by these alone ("remember not", "learn this and that"): a recognizer's
+# filler for words it could not make out, not a name to learn or look up.
+_NOT_A_NAME = _DETERMINERS | _RECIPIENTS | _NEGATIONS | _NAMING_NOUNS | {
+    "and", "or", "to", "of", "is", "be", "yes", "well", "so", "then", "what", "how", "here", "there"}
 
 
 def _inflections(verb: str) -> set[str]:
@@ -349,6 +353,10 @@ def parse_command(text: str) -> Command:
         return Command(UNKNOWN, "", text, verb=pattern.name, reason="the command is negated")
     said = tuple(tokens[i:i + n])
     words = _object_phrase(tokens, i + n, pattern.intent)
-    if not words:
+    if words and words[0] in said:  # the verb said again: "remember, remember the duck"
+        while words and words[0] in said:
+            words = words[1:]
+        words = _strip_determiners(words)
+    if all(w in _NOT_A_NAME for w in words):
         return Command(pattern.intent, "", text, verb=pattern.name, verb_words=said, reason="no object named")
     return Command(pattern.intent, " ".join(words), text, verb=pattern.name, verb_words=said)

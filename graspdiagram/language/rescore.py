@@ -21,14 +21,20 @@ guess freely, yet the right sentence is often nearly as likely to it once it is 
    "ukulele"). When the best and the best candidate for *another* object are closer than
    `ambiguity_margin`, the transcript is marked ambiguous and the interpreter refuses:
    an "unknown, say again" is better than picking the wrong object.
+5. All this runs first on a 10 s encoder window (fast); only where it gives no sure command
+   (is_sure: a command on a stored or listed name without a close rival) is the clip heard
+   again in Whisper's native 30 s window. Dev set: 0.650 right / 0.263 refused / 0.087 wrong
+   against one 30 s pass 0.625 / 0.300 / 0.075 (docs/results/2026-12-16); 41% of the dev
+   clips take the second pass (62% of those are learns, whose names are often not in the
+   vocabulary). Reported set, 2-core Skylake Xeon: median latency 0.63 s against 1.02 s.
 
 The bonuses and the margin were chosen on the voice benchmark's development set (`graspdiagram
 bench voice --set dev`: other voices, names and phrasings than the reported set), tiny.en:
 free beam search 0.504 right / 0.300 refused / 0.196 wrong action; rescored 0.575 / 0.342 /
 0.083 (scored without the prompt: 0.554 / 0.346 / 0.100); with the verb-frame slots, the
-command-frame fallback and a heard name's own prior (added later) 0.588 / 0.325 / 0.087. The bonuses are large (4 and 6
-nats) because tiny.en, once it has misheard an espeak voice, finds the right sentence far
-less likely than its own mishearing; the pick bonus stops short of forcing an unknown name
+command-frame fallback and a heard name's own prior (added later) 0.588 / 0.325 / 0.087.
+The bonuses are large (4 and 6 nats) because tiny.en, once it has misheard an espeak voice,
+finds the right sentence far less likely than its own mishearing; the pick bonus stops short of forcing an unknown name
 onto a stored one (10 picks of objects not in the store, dev voices: the heard sentence led
 the best stored-name one by 5.6-15.7 nats, so none was forced).
 """
@@ -63,6 +69,16 @@ class RescoreConfig:
     # Score with the beam's own context (command prompt + store names) rather than none: the
     # context is part of what the recognizer believes.
     score_with_prompt: bool = True
+    # Stop scoring a candidate once it cannot win or come within the margin (exact; off only
+    # to check that).
+    prune: bool = True
+    # Encoder window of a first, faster pass (asr.WhisperConfig.window_s); a transcript that
+    # is not sure (is_sure) is heard again in the full window. None: one pass, full window.
+    first_window_s: float | None = 10.0
+
+    def bonus(self, kind: str) -> float:
+        """The log-prior of a candidate's object by where it comes from."""
+        return self.known_bonus if kind == KNOWN else self.listed_bonus if kind == LISTED else 0.0
 
 
 @dataclass(frozen=True)
@@ -74,8 +90,7 @@ class Candidate:
     score: float = 0.0  # log P(text | audio)
 
     def total(self, config: RescoreConfig) -> float:
-        bonus = config.known_bonus if self.kind == KNOWN else config.listed_bonus if self.kind == LISTED else 0.0
-        return self.score + bonus
+        return self.score + config.bonus(self.kind)
 
 
 # ---- candidates --------------------------------------------------------------------------------
@@ -123,8 +138,20 @@ def command_slots(text: str) -> list[_Slot]:
         return []
     before, after = text[: span[0]].rstrip(), text[span[1]:]
     slots = [_Slot(before, after, command.intent, command.object)]
-    if not re.search(r"\bthe$", before, flags=re.IGNORECASE):
-        slots.append(_Slot(re.sub(r"[\s,:;\-]+$", "", before) + " the", after, command.intent, command.object))
+    # ... and with "the" in place of a heard determiner ("pick my _ up") or added
+    if re.search(r"\bthe$", before, flags=re.IGNORECASE):
+        with_the = before
+    elif re.search(r"\b(a|an|my|your|his|her|our|their|this|that|some)$", before, flags=re.IGNORECASE):
+        with_the = re.sub(r"\w+$", "the", before)
+    else:
+        with_the = re.sub(r"[\s,:;\-]+$", "", before) + " the"
+    if with_the != before:
+        slots.append(_Slot(with_the, after, command.intent, command.object))
+    # "pick" heard without its particle: the particle may have been lost after the object
+    # ("Pick message or not." for "pick the scissors up").
+    if command.verb_words == ("pick",) and not re.match(r"\s*up\b", after, flags=re.IGNORECASE):
+        slots.append(_Slot(with_the, " up" + re.search(r"[.?!]*\s*$", after).group().strip(), command.intent,
+                           command.object))
     verb = phrase_span(text[: span[0]], " ".join(command.verb_words))
     # Only where more was heard than the frame holds: words between the verb and the object
     # beyond "me the", or words after the object ("... meat in the red mug.").
@@ -195,14 +222,30 @@ class CommandRecognizer:
         return self
 
     def transcribe(self, clip: AudioClip, hotwords: Sequence[str] = ()) -> Transcript:
+        """Heard first in the short window; heard again in Whisper's full one unless sure."""
         start = time.perf_counter()
-        decoding = self.whisper.decode(clip, hotwords)
-        candidates = self.score_candidates(decoding, hotwords)
-        transcript = self.choose(decoding, candidates)
-        return replace(transcript, seconds=time.perf_counter() - start)
+        full, first = self.whisper.config.window_s, self.config.first_window_s
+        for window in ([first, full] if first is not None and first < full else [full]):
+            decoding = self.whisper.decode(clip, hotwords, window_s=window)
+            candidates = self.score_candidates(decoding, hotwords)
+            transcript = self.choose(decoding, candidates)
+            if self.is_sure(transcript, candidates):
+                break
+        return replace(transcript, seconds=time.perf_counter() - start, window_s=decoding.window_s)
+
+    @staticmethod
+    def is_sure(transcript: Transcript, candidates: Sequence[Candidate]) -> bool:
+        """A command that names a stored object or, for a learn, an everyday one, with no
+        close rival: what the robot would act on. Anything else (no command, an unknown
+        name, an ambiguity) the robot would refuse, so it is worth hearing once more."""
+        if transcript.ambiguous:
+            return False
+        chosen = next((c for c in candidates if c.text == transcript.text), None)
+        return (chosen is not None and bool(chosen.object) and chosen.kind in (KNOWN, LISTED)
+                and chosen.intent in (PICK, LEARN))
 
     def score_candidates(self, decoding: Decoding, known: Sequence[str]) -> list[Candidate]:
-        """Every candidate of the decoding, scored (log P(text | audio))."""
+        """The candidates of the decoding that could be chosen, scored (log P(text | audio))."""
         self.load()
         tok, dec = self._tokenizer, self._decoder
         encode = lambda text: tok.encode(" " + text.strip())  # noqa: E731 (Whisper's words start with a space)
@@ -223,21 +266,29 @@ class CommandRecognizer:
         slots = [slot for h in hypotheses for slot in command_slots(h)]
         if not slots and self.config.command_frames:  # the best hypothesis's words only
             slots = frame_slots(hypotheses[0])
-        seen_slots = set()
-        for slot in slots:
-            # A pick's names do not depend on what was heard (all stored names, when few).
-            key = (slot.prefix, slot.suffix, slot.heard if slot.intent == LEARN or len(known) > self.config.max_known else "")
-            if key in seen_slots:
-                continue
-            seen_slots.add(key)
-            slot_state = dec.extend(state, encode(slot.prefix))
+        unique: dict[tuple, _Slot] = {}
+        for slot in slots:  # a pick's names do not depend on what was heard (all stored names, when few)
+            heard = slot.heard if slot.intent == LEARN or len(known) > self.config.max_known else ""
+            unique.setdefault((slot.prefix, slot.suffix, heard), slot)
+        slots = list(unique.values())
+        slot_states = dec.extend_many(state, [encode(slot.prefix) for slot in slots])
+        for slot, slot_state in zip(slots, slot_states):
             names = self._names_for(slot, known, slot_state, encode)
             texts = [f"{slot.prefix} {name}{slot.suffix}" for name, _ in names]
-            fresh = [(t, n, k) for t, (n, k) in zip(texts, names) if t not in out]
+            fresh = [(t, n, k, encode(f"{n}{slot.suffix}") + [tok.eot]) for t, (n, k) in zip(texts, names)
+                     if t not in out]
+            # A candidate's score only falls with each token, so one whose first token already
+            # leaves it a margin below the best so far can neither win nor be a close rival
+            # (choose): it is not scored further. The chosen command stays the same, and most of
+            # a pick's names stop here.
+            if self.config.prune:
+                floor = max(c.total(self.config) for c in out.values()) - self.config.ambiguity_margin
+                fresh = [f for f in fresh if slot_state.prefix_score + float(slot_state.last_logprobs[f[3][0]])
+                         + self.config.bonus(f[2]) > floor]
             if not fresh:
                 continue
-            scores = dec.score(slot_state, [encode(f"{n}{slot.suffix}") + [tok.eot] for _, n, _ in fresh])
-            for (text, name, kind), score in zip(fresh, scores):
+            scores = dec.score(slot_state, [tokens for *_, tokens in fresh])
+            for (text, name, kind, _), score in zip(fresh, scores):
                 out[text] = Candidate(text, slot.intent, name, kind, slot_state.prefix_score + float(score))
         return sorted(out.values(), key=lambda c: -c.score)
 

@@ -93,13 +93,24 @@ class ClipState:
     prefix_score: float = 0.0  # log P(prefix tokens after the first prompt | audio, prompt)
 
 
+def _cpu_flags() -> str:
+    try:
+        return Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return ""
+
+
 def bf16_is_fast() -> bool:
     """True where the CPU multiplies bfloat16 natively (AMX or AVX512-BF16)."""
-    try:
-        flags = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return False
+    flags = _cpu_flags()
     return " amx_bf16" in flags or " avx512_bf16" in flags
+
+
+def int8_is_fast() -> bool:
+    """True where the CPU has int8 dot-product instructions (VNNI, AMX), which CTranslate2's
+    int8 matrix products need to beat float32."""
+    flags = _cpu_flags()
+    return any(f in flags for f in (" avx512_vnni", " avx_vnni", " amx_int8"))
 
 
 class WhisperTextDecoder:
@@ -240,27 +251,41 @@ class WhisperTextDecoder:
 
     def extend(self, state: ClipState, tokens: Sequence[int]) -> ClipState:
         """The state after `tokens` more of prefix, with their log-probability added."""
+        return self.extend_many(state, [tokens])[0]
+
+    def extend_many(self, state: ClipState, prefixes: Sequence[Sequence[int]]) -> list[ClipState]:
+        """extend() for several prefixes in one pass. One pass matters: the vocabulary
+        projection streams the whole (vocabulary x width) matrix from memory whatever the
+        number of rows, so a few rows cost nearly as much as many."""
         import torch
 
-        tokens = list(tokens)
-        if not tokens:
-            return state
+        prefixes = [list(t) for t in prefixes]
+        todo = [i for i, t in enumerate(prefixes) if t]
+        out = [state] * len(prefixes)
+        if not todo:
+            return out
         with self._lock, torch.inference_mode():
             self._threads()
-            p, n = state.prompt_length, len(tokens)
-            ids = torch.tensor([tokens], dtype=torch.long)
-            x = self.embedding[ids] + self.positions[p: p + n]
-            mask = torch.ones(n, p + n, dtype=torch.bool)
-            mask[:, p:] = torch.ones(n, n, dtype=torch.bool).tril()
+            p, length = state.prompt_length, max(len(prefixes[i]) for i in todo)
+            ids = torch.tensor([prefixes[i] + [0] * (length - len(prefixes[i])) for i in todo], dtype=torch.long)
+            x = self.embedding[ids] + self.positions[p: p + length]
+            mask = torch.ones(length, p + length, dtype=torch.bool)
+            mask[:, p:] = torch.ones(length, length, dtype=torch.bool).tril()  # padding comes last: unseen
             x, kv = self._layers(x, state.cross, state.prompt_kv, mask)
-            logprobs = self._logprobs(x[0])
-            gained = float(state.last_logprobs[tokens[0]])
-            if n > 1:
-                gained += float(logprobs[torch.arange(n - 1), torch.tensor(tokens[1:])].sum())
-            merged = [(torch.cat([pk, k], dim=2), torch.cat([pv, v], dim=2))
-                      for (pk, pv), (k, v) in zip(state.prompt_kv, kv)]
-        return ClipState(cross=state.cross, prompt_kv=merged, prompt_length=p + n,
-                         last_logprobs=logprobs[-1], prefix_score=state.prefix_score + gained)
+            valid = torch.tensor([[k < len(prefixes[i]) for k in range(length)] for i in todo])
+            logprobs = self._logprobs(x[valid])  # the real tokens' rows, prefix after prefix
+            row = 0
+            for b, i in enumerate(todo):
+                tokens, n = prefixes[i], len(prefixes[i])
+                mine, row = logprobs[row: row + n], row + n
+                gained = float(state.last_logprobs[tokens[0]])
+                if n > 1:
+                    gained += float(mine[torch.arange(n - 1), torch.tensor(tokens[1:])].sum())
+                merged = [(torch.cat([pk, k[b:b + 1, :, :n]], dim=2), torch.cat([pv, v[b:b + 1, :, :n]], dim=2))
+                          for (pk, pv), (k, v) in zip(state.prompt_kv, kv)]
+                out[i] = ClipState(cross=state.cross, prompt_kv=merged, prompt_length=p + n,
+                                   last_logprobs=mine[-1], prefix_score=state.prefix_score + gained)
+        return out
 
     def score(self, state: ClipState, candidates: Sequence[Sequence[int]], batch: int = 64) -> np.ndarray:
         """log P(candidate tokens | audio, prompt) for each candidate (token lists after the prompt)."""
@@ -284,13 +309,14 @@ class WhisperTextDecoder:
                 mask[:, p:] = torch.ones(length, length, dtype=torch.bool).tril()
                 x, _ = self._layers(x, state.cross, state.prompt_kv, mask)
                 first = state.last_logprobs[ids[:, 0]]
+                rest = torch.zeros(len(chunk))
                 if length > 1:  # log-probability of each next token: its logit less the log-sum-exp
-                    logits = self._logits(x[:, :-1])
-                    picked = logits.gather(-1, ids[:, 1:, None])[..., 0] - torch.logsumexp(logits, dim=-1)
+                    # only at real positions: the vocabulary projection is most of the cost
                     valid = torch.tensor([[k + 1 < len(c) for k in range(length - 1)] for c in chunk])
-                    rest = (picked * valid).sum(dim=1)
-                else:
-                    rest = torch.zeros(len(chunk))
+                    logits = self._logits(x[:, :-1][valid])
+                    targets = ids[:, 1:][valid]
+                    picked = logits.gather(-1, targets[:, None])[:, 0] - torch.logsumexp(logits, dim=-1)
+                    rest.index_add_(0, valid.nonzero()[:, 0], picked)
                 for row, i in enumerate(order[s: s + batch]):
                     out[i] = float(first[row] + rest[row])
         return out
