@@ -61,6 +61,7 @@ def test_hear_json_against_a_store(tmp_path, store_path, capsys):
     assert report["rescored"] is True
     assert (report["intent"], report["object"], report["match"]) == ("pick", "screwdriver", "screwdriver")
     assert report["similarity"] > 0.9 and report["ok"] is True
+    assert report["window_s"] == 10.0  # a sure command needs no second pass
 
     assert main(["hear", str(wav), "--store", str(store_path)]) == 0  # the human-readable form
     text = capsys.readouterr().out
@@ -72,6 +73,10 @@ def test_hear_json_against_a_store(tmp_path, store_path, capsys):
     assert main(["hear", str(unknown), "--json", "--store", str(store_path)]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["intent"] == "pick" and report["match"] is None and report["ok"] is False
+    assert report["window_s"] == 30.0  # an unknown name is heard again in the full window
+    # --first-window 0: one pass, in the full window, even for a sure command
+    assert main(["hear", str(wav), "--json", "--store", str(store_path), "--first-window", "0"]) == 0
+    assert json.loads(capsys.readouterr().out)["window_s"] == 30.0
     assert "known objects: screwdriver, toy, spoon" in report["message"]
 
 

@@ -203,14 +203,10 @@ def outcome(command: SpokenCommand, result) -> str:
 
 
 def make_recognizer(config: VoiceBenchConfig):
-    from graspdiagram.language.asr import WhisperConfig, WhisperRecognizer
-    from graspdiagram.language.denoise import DenoiseConfig
-    from graspdiagram.language.rescore import CommandRecognizer, RescoreConfig
+    from graspdiagram.language.rescore import make_recognizer as make
 
-    whisper = WhisperRecognizer(WhisperConfig(model_dir=config.model_dir, window_s=config.window_s, encoder=config.encoder,
-                                              denoise=DenoiseConfig(enabled=config.denoise)))
-    rescore = RescoreConfig(first_window_s=config.first_window_s)
-    return CommandRecognizer(whisper, rescore).load() if config.rescore else whisper
+    return make(config.model_dir, config.window_s, config.first_window_s, config.encoder, config.denoise,
+                config.rescore)  # run_voice_bench loads it before the clock starts
 
 
 def run_voice_bench(config: VoiceBenchConfig = VoiceBenchConfig(), progress: bool = True,

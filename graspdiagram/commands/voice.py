@@ -79,19 +79,15 @@ def _store_for(path: str | None):
 def run_hear(args: argparse.Namespace) -> int:
     from graspdiagram.errors import AudioError
     from graspdiagram.language import audio
-    from graspdiagram.language.asr import WhisperConfig, WhisperRecognizer
-    from graspdiagram.language.denoise import DenoiseConfig
     from graspdiagram.language.interpret import interpret_transcript
-    from graspdiagram.language.rescore import CommandRecognizer, RescoreConfig
+    from graspdiagram.language.rescore import make_recognizer
     from graspdiagram.language.semantic import default_encoder
 
     if (args.file is None) == (args.mic is None):
         raise AudioError("give either an audio FILE or --mic SECONDS", "e.g. graspdiagram hear command.wav")
     clip = audio.load_audio(args.file) if args.file else audio.record_microphone(args.mic)
-    recognizer = WhisperRecognizer(WhisperConfig(model_dir=args.model, window_s=args.window, encoder=args.encoder,
-                                                 denoise=DenoiseConfig(enabled=not args.no_denoise)))
-    if not args.no_rescore:
-        recognizer = CommandRecognizer(recognizer, RescoreConfig(first_window_s=args.first_window or None))
+    recognizer = make_recognizer(args.model, args.window, args.first_window or None, args.encoder,
+                                 not args.no_denoise, not args.no_rescore)
     store = _store_for(args.store)
     names, embeddings, encoder = [], None, None
     if store is not None:
@@ -109,13 +105,15 @@ def run_hear(args: argparse.Namespace) -> int:
         **result.as_dict(), "heard": heard, "alternatives": list(transcript.alternatives),
         "rescored": transcript.rescored, "ambiguous": list(transcript.ambiguous),
         "recognizer": recognizer.name, "recognition_s": round(transcript.seconds, 3),
+        "window_s": transcript.window_s,
         "clip_s": round(clip.seconds, 3), "store": None if store is None else str(store.path),
     }
     report.pop("sequence", None)
     if args.json:
         print(json.dumps(report, indent=1))
         return 0
-    print(f"heard:      {heard!r}  ({transcript.seconds:.2f} s for {clip.seconds:.1f} s of audio)")
+    print(f"heard:      {heard!r}  ({transcript.seconds:.2f} s for {clip.seconds:.1f} s of audio, "
+          f"{transcript.window_s:g} s encoder window)")
     if result.text != heard:
         how = "rescored as a command" if transcript.rescored else "a near-equal hypothesis"
         print(f"understood: {result.text!r}  ({how})")

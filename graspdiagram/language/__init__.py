@@ -2,9 +2,11 @@
 
 - audio.py: files, arrays, microphone -> 16 kHz mono AudioClip; bad-audio errors.
 - asr.py: Recognizer protocol; WhisperRecognizer (faster-whisper, tiny.en by default).
+- denoise.py: steady background noise subtracted from a clip before recognition.
 - whisper_decoder.py: Whisper's text decoder in torch, to score given sentences on a clip.
 - whisper_encoder.py: Whisper's audio encoder in torch (bfloat16 where the CPU has bf16 units).
-- rescore.py: CommandRecognizer: the n-best rescored as commands (store names, vocabulary).
+- rescore.py: CommandRecognizer: the n-best rescored as commands (store names, vocabulary),
+  heard in a short encoder window first and in the full one when unsure.
 - object_vocabulary.py: a prior list of everyday object names, for learn commands.
 - intent.py: transcript -> Command(intent learn|pick|unknown, object phrase).
 - semantic.py: sentence encoder (all-MiniLM-L6-v2) and the cosine >= 0.6 object match.

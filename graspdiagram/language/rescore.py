@@ -340,3 +340,15 @@ class CommandRecognizer:
         if rivals and best.total(self.config) - rivals[0].total(self.config) < self.config.ambiguity_margin:
             ambiguous = (best.object, rivals[0].object)
         return replace(base, text=best.text, rescored=True, ambiguous=ambiguous, alternatives=())
+
+
+def make_recognizer(model_dir: str | None = None, window_s: float = 30.0, first_window_s: float | None = 10.0,
+                    encoder: str = "auto", denoise: bool = True, rescore: bool = True):
+    """The recognizer `hear` and `bench voice` run: Whisper, rescored as commands unless
+    `rescore` is False (then Whisper's free transcript, one pass in `window_s`)."""
+    from graspdiagram.language.asr import WhisperConfig
+    from graspdiagram.language.denoise import DenoiseConfig
+
+    whisper = WhisperRecognizer(WhisperConfig(model_dir=model_dir, window_s=window_s, encoder=encoder,
+                                              denoise=DenoiseConfig(enabled=denoise)))
+    return CommandRecognizer(whisper, RescoreConfig(first_window_s=first_window_s)) if rescore else whisper
