@@ -29,25 +29,31 @@ class WhisperAudioEncoder:
         self.model_dir = Path(model_dir)
         weights = read_ct2_variables(self.model_dir / "model.bin", prefix="encoder/")
         self.dtype = torch.bfloat16 if bf16 else torch.float32
-        matrix = lambda name: torch.from_numpy(np.asarray(weights[name], np.float32).copy()).to(self.dtype)  # noqa: E731
-        vector = lambda name: torch.from_numpy(np.asarray(weights[name], np.float32).copy())  # noqa: E731
+        def tensor(name: str, dtype):
+            return torch.from_numpy(np.asarray(weights[name], np.float32).copy()).to(dtype)
+
+        def linear(name: str):  # (weight, bias) in the compute type
+            return tensor(name + "/weight", self.dtype), tensor(name + "/bias", self.dtype)
+
+        def layer_norm(name: str):  # (gamma, beta), float32 like the residual stream
+            return tensor(name + "/gamma", torch.float32), tensor(name + "/beta", torch.float32)
+
         try:
             self.heads = int(weights["num_heads"].reshape(-1)[0])
-            self.conv1 = (matrix("conv1/weight"), matrix("conv1/bias"))
-            self.conv2 = (matrix("conv2/weight"), matrix("conv2/bias"))
-            self.positions = vector("position_encodings/encodings")
-            self.final_norm = (vector("layer_norm/gamma"), vector("layer_norm/beta"))
+            self.conv1, self.conv2 = linear("conv1"), linear("conv2")
+            self.positions = tensor("position_encodings/encodings", torch.float32)
+            self.final_norm = layer_norm("layer_norm")
             self.layers = []
             k = 0
             while f"layer_{k}/self_attention/linear_0/weight" in weights:
                 p = f"layer_{k}/"
                 self.layers.append({
-                    "sa_norm": (vector(p + "self_attention/layer_norm/gamma"), vector(p + "self_attention/layer_norm/beta")),
-                    "sa_qkv": (matrix(p + "self_attention/linear_0/weight"), matrix(p + "self_attention/linear_0/bias")),
-                    "sa_out": (matrix(p + "self_attention/linear_1/weight"), matrix(p + "self_attention/linear_1/bias")),
-                    "ff_norm": (vector(p + "ffn/layer_norm/gamma"), vector(p + "ffn/layer_norm/beta")),
-                    "ff_in": (matrix(p + "ffn/linear_0/weight"), matrix(p + "ffn/linear_0/bias")),
-                    "ff_out": (matrix(p + "ffn/linear_1/weight"), matrix(p + "ffn/linear_1/bias")),
+                    "sa_norm": layer_norm(p + "self_attention/layer_norm"),
+                    "sa_qkv": linear(p + "self_attention/linear_0"),
+                    "sa_out": linear(p + "self_attention/linear_1"),
+                    "ff_norm": layer_norm(p + "ffn/layer_norm"),
+                    "ff_in": linear(p + "ffn/linear_0"),
+                    "ff_out": linear(p + "ffn/linear_1"),
                 })
                 k += 1
         except KeyError as err:
