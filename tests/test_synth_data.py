@@ -121,6 +121,18 @@ def test_render_folder_of_urdf_sdf_obj_with_a_broken_model(tmp_path):
     assert not (src / "000" / "000.obj").read_text().count("vn ")  # the source is untouched
 
 
+def test_render_keeps_drake_extension_geometry(tmp_path):
+    """The shipped banana is made of <drake:capsule> visuals; the copy written without
+    collisions must keep the "drake:" prefix, or Drake finds no visual geometry in it."""
+    objects = Path(__file__).resolve().parents[1] / "models" / "objects"
+    models = tmp_path / "models"
+    shutil.copytree(objects / "banana", models / "banana")
+    assert "<drake:capsule>" in (models / "banana" / "banana.sdf").read_text()
+    report = render_models(discover_models(models), models, tmp_path / "out",
+                           RenderConfig(image_size=64, images_per_model=2), progress=False)
+    assert report.rendered == ["banana"] and not report.skipped
+
+
 def test_loader_ignores_non_class_folders_and_reports_empty(tmp_path):
     with pytest.raises(ModelFileError):
         scan_fss(tmp_path / "nope")

@@ -146,6 +146,13 @@ def _obj_has_normals(path: Path) -> bool:
 
 def _write_without_collisions(src: Path, dst: Path) -> None:
     try:
+        # Keep the file's own namespace prefixes: Drake reads its extensions by the literal
+        # prefix ("drake:capsule"), and ElementTree would otherwise write them as "ns0:".
+        for _, (prefix, uri) in ET.iterparse(src, events=("start-ns",)):
+            try:
+                ET.register_namespace(prefix, uri)
+            except ValueError:  # a reserved prefix (ns0, ...): ElementTree's own names do
+                pass
         tree = ET.parse(src)
     except ET.ParseError:
         os.symlink(src, dst)  # let Drake's parser report the problem
