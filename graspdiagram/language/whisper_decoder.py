@@ -16,6 +16,7 @@ The big matrix products run in bfloat16 where the CPU has bf16 units (AMX / AVX5
 
 from __future__ import annotations
 
+import functools
 import struct
 import threading
 from dataclasses import dataclass
@@ -81,6 +82,42 @@ def read_ct2_variables(path: Path, prefix: str = "decoder/") -> dict[str, np.nda
     return out
 
 
+def linear_weights(weights: dict[str, np.ndarray], name: str, dtype=None) -> tuple:
+    """(weight, bias) torch tensors of a linear or conv layer, float32 unless `dtype` says."""
+    import torch
+
+    def tensor(key: str):
+        t = torch.from_numpy(np.asarray(weights[key], np.float32).copy())
+        return t if dtype is None else t.to(dtype)
+
+    return tensor(name + "/weight"), tensor(name + "/bias")
+
+
+def norm_weights(weights: dict[str, np.ndarray], name: str) -> tuple:
+    """(gamma, beta) float32 torch tensors of a layer norm."""
+    import torch
+
+    return tuple(torch.from_numpy(np.asarray(weights[f"{name}/{k}"], np.float32).copy()) for k in ("gamma", "beta"))
+
+
+def block_weights(weights: dict[str, np.ndarray], dtype=None) -> list[dict]:
+    """Per transformer layer, its self-attention and feed-forward weights (what Whisper's
+    encoder and decoder layers share); linear layers in `dtype`, norms in float32."""
+    layers, k = [], 0
+    while f"layer_{k}/self_attention/linear_0/weight" in weights:
+        p = f"layer_{k}/"
+        layers.append({
+            "sa_norm": norm_weights(weights, p + "self_attention/layer_norm"),
+            "sa_qkv": linear_weights(weights, p + "self_attention/linear_0", dtype),
+            "sa_out": linear_weights(weights, p + "self_attention/linear_1", dtype),
+            "ff_norm": norm_weights(weights, p + "ffn/layer_norm"),
+            "ff_in": linear_weights(weights, p + "ffn/linear_0", dtype),
+            "ff_out": linear_weights(weights, p + "ffn/linear_1", dtype),
+        })
+        k += 1
+    return layers
+
+
 @dataclass
 class ClipState:
     """A clip and a text prefix: cross-attention keys/values per layer (of the clip), the
@@ -93,6 +130,7 @@ class ClipState:
     prefix_score: float = 0.0  # log P(prefix tokens after the first prompt | audio, prompt)
 
 
+@functools.lru_cache(maxsize=1)
 def _cpu_flags() -> str:
     try:
         return Path("/proc/cpuinfo").read_text()
@@ -131,24 +169,14 @@ class WhisperTextDecoder:
             t = lambda name: torch.from_numpy(np.asarray(weights[name], np.float32).copy())  # noqa: E731
             self.embedding = t("embeddings/weight")
             self.positions = t("position_encodings/encodings")
-            self.final_norm = (t("layer_norm/gamma"), t("layer_norm/beta"))
-            self.layers = []
-            k = 0
-            while f"layer_{k}/self_attention/linear_0/weight" in weights:
-                p = f"layer_{k}/"
-                self.layers.append({
-                    "sa_norm": (t(p + "self_attention/layer_norm/gamma"), t(p + "self_attention/layer_norm/beta")),
-                    "sa_qkv": (t(p + "self_attention/linear_0/weight"), t(p + "self_attention/linear_0/bias")),
-                    "sa_out": (t(p + "self_attention/linear_1/weight"), t(p + "self_attention/linear_1/bias")),
-                    "ca_norm": (t(p + "attention/layer_norm/gamma"), t(p + "attention/layer_norm/beta")),
-                    "ca_q": (t(p + "attention/linear_0/weight"), t(p + "attention/linear_0/bias")),
-                    "ca_kv": (t(p + "attention/linear_1/weight"), t(p + "attention/linear_1/bias")),
-                    "ca_out": (t(p + "attention/linear_2/weight"), t(p + "attention/linear_2/bias")),
-                    "ff_norm": (t(p + "ffn/layer_norm/gamma"), t(p + "ffn/layer_norm/beta")),
-                    "ff_in": (t(p + "ffn/linear_0/weight"), t(p + "ffn/linear_0/bias")),
-                    "ff_out": (t(p + "ffn/linear_1/weight"), t(p + "ffn/linear_1/bias")),
-                })
-                k += 1
+            self.final_norm = norm_weights(weights, "layer_norm")
+            self.layers = block_weights(weights)
+            for k, layer in enumerate(self.layers):  # and the cross-attention on the audio
+                p = f"layer_{k}/attention/"
+                layer.update(ca_norm=norm_weights(weights, p + "layer_norm"),
+                             ca_q=linear_weights(weights, p + "linear_0"),
+                             ca_kv=linear_weights(weights, p + "linear_1"),
+                             ca_out=linear_weights(weights, p + "linear_2"))
         except KeyError as err:
             raise ModelFileError(f"{self.model_dir / 'model.bin'} is not a Whisper decoder this code knows ({err})",
                                  "pass a CTranslate2 Whisper model converted from openai/whisper-*") from err

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from graspdiagram.errors import ModelFileError
-from graspdiagram.language.whisper_decoder import read_ct2_variables
+from graspdiagram.language.whisper_decoder import block_weights, linear_weights, norm_weights, read_ct2_variables
 
 
 class WhisperAudioEncoder:
@@ -29,33 +29,13 @@ class WhisperAudioEncoder:
         self.model_dir = Path(model_dir)
         weights = read_ct2_variables(self.model_dir / "model.bin", prefix="encoder/")
         self.dtype = torch.bfloat16 if bf16 else torch.float32
-        def tensor(name: str, dtype):
-            return torch.from_numpy(np.asarray(weights[name], np.float32).copy()).to(dtype)
-
-        def linear(name: str):  # (weight, bias) in the compute type
-            return tensor(name + "/weight", self.dtype), tensor(name + "/bias", self.dtype)
-
-        def layer_norm(name: str):  # (gamma, beta), float32 like the residual stream
-            return tensor(name + "/gamma", torch.float32), tensor(name + "/beta", torch.float32)
-
         try:
             self.heads = int(weights["num_heads"].reshape(-1)[0])
-            self.conv1, self.conv2 = linear("conv1"), linear("conv2")
-            self.positions = tensor("position_encodings/encodings", torch.float32)
-            self.final_norm = layer_norm("layer_norm")
-            self.layers = []
-            k = 0
-            while f"layer_{k}/self_attention/linear_0/weight" in weights:
-                p = f"layer_{k}/"
-                self.layers.append({
-                    "sa_norm": layer_norm(p + "self_attention/layer_norm"),
-                    "sa_qkv": linear(p + "self_attention/linear_0"),
-                    "sa_out": linear(p + "self_attention/linear_1"),
-                    "ff_norm": layer_norm(p + "ffn/layer_norm"),
-                    "ff_in": linear(p + "ffn/linear_0"),
-                    "ff_out": linear(p + "ffn/linear_1"),
-                })
-                k += 1
+            self.conv1 = linear_weights(weights, "conv1", self.dtype)
+            self.conv2 = linear_weights(weights, "conv2", self.dtype)
+            self.positions = torch.from_numpy(np.asarray(weights["position_encodings/encodings"], np.float32).copy())
+            self.final_norm = norm_weights(weights, "layer_norm")  # norms stay float32, like the residual stream
+            self.layers = block_weights(weights, self.dtype)
         except KeyError as err:
             raise ModelFileError(f"{self.model_dir / 'model.bin'} is not a Whisper encoder this code knows ({err})",
                                  "pass a CTranslate2 Whisper model converted from openai/whisper-*") from err
