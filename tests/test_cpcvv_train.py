@@ -84,3 +84,95 @@ def test_colour_histogram_counts_object_pixels_only():
     np.testing.assert_allclose(h.sum(axis=1), 1.0, rtol=1e-6)
     assert h[0].max() == 1.0  # every object pixel in one bin: background ignored
     assert np.sort(h[1])[-2:] == pytest.approx([0.5, 0.5])
+
+
+def test_class_batch_draws_two_distinct_images_of_distinct_classes():
+    import numpy as np
+
+    from graspdiagram.learning.cpcvv.train import sample_class_batch
+
+    index = {c: np.arange(10 * c, 10 * c + (1 if c == 3 else 10)) for c in range(8)}
+    images, views, labels = sample_class_batch(index, 6, 4, np.random.default_rng(0))
+    assert len(images) == len(views) == len(labels) == 12
+    assert len(set(labels[::2])) == 6 and (labels[::2] == labels[1::2]).all()
+    for a, b, c in zip(images[::2], images[1::2], labels[::2]):
+        assert a in index[c] and b in index[c]
+        assert a != b or len(index[c]) == 1  # the one-image class pairs two views of it
+    assert views.min() >= 0 and views.max() < 4
+    # Asking for more classes than there are takes each class once.
+    _, _, labels = sample_class_batch(index, 50, 1, np.random.default_rng(1))
+    assert sorted(labels[::2]) == list(range(8))
+
+
+def test_in_batch_pairs_take_class_mates_nearest_and_random_negatives():
+    import numpy as np
+    import torch
+
+    from graspdiagram.learning.cpcvv.train import in_batch_pairs
+
+    # Images 0/1 are class 0, 2/3 class 1, 4/5 class 2; image 0 looks most like image 4.
+    emb = torch.eye(6)
+    emb[0, 4] = emb[4, 0] = 0.9
+    emb[2, 1] = 0.5
+    labels = np.array([0, 0, 1, 1, 2, 2])
+    i, j, same = in_batch_pairs(emb, labels, hard=1, rand=0, rng=np.random.default_rng(0))
+    pairs = list(zip(i.tolist(), j.tolist(), same.tolist()))
+    assert pairs[:3] == [(0, 1, 1.0), (2, 3, 1.0), (4, 5, 1.0)]  # every class-mate pair once
+    hard = {a: b for a, b, y in pairs[3:]}
+    assert len(pairs) == 3 + 6 and not any(y for _, _, y in pairs[3:])
+    assert hard[0] == 4 and hard[4] == 0 and labels[hard[2]] != 1
+    i, j, same = in_batch_pairs(emb, labels, hard=0, rand=4, rng=np.random.default_rng(0))
+    assert len(i) == 3 + 6 * 4 and (labels[i[3:]] != labels[j[3:]]).all()
+
+
+def test_in_batch_loss_weighs_positive_and_negative_pairs_half_each():
+    import numpy as np
+    import torch
+
+    from graspdiagram.learning.cpcvv.siamese import SiameseNet
+    from graspdiagram.learning.cpcvv.train import in_batch_loss
+
+    torch.manual_seed(0)
+    net = SiameseNet(torch.nn.Linear(6, 5), 5 + 2).eval()
+    cnn, colour = torch.randn(6, 6), torch.rand(6, 2)
+    labels = np.array([4, 4, 7, 7, 9, 9])
+    # Every other-class image as a hard negative: each negative pair is scored from both sides.
+    loss, acc_pos, acc_neg = in_batch_loss(net, (cnn, colour), labels, 4, 0, np.random.default_rng(0), "cpu")
+    emb = net.embed((cnn, colour))
+    pos, neg = [], []
+    for i in range(6):
+        for j in range(i + 1, 6):
+            p = float(torch.sigmoid(net.head(emb[i:i + 1], emb[j:j + 1])))
+            (pos if labels[i] == labels[j] else neg).append((p, -np.log(p) if labels[i] == labels[j] else -np.log(1 - p)))
+    assert len(pos) == 3 and len(neg) == 12
+    expect = 0.5 * np.mean([b for _, b in pos]) + 0.5 * np.mean([b for _, b in neg])
+    assert float(loss) == pytest.approx(expect, rel=1e-5)
+    assert acc_pos == pytest.approx(np.mean([p > 0.5 for p, _ in pos]))
+    assert acc_neg == pytest.approx(np.mean([p < 0.5 for p, _ in neg]))
+
+
+@pytest.mark.parametrize("pairing", ["random", "in_batch"])
+def test_both_pairings_learn_class_identity_from_cached_features(pairing):
+    """train_one_net on a made-up view cache whose features carry the class: either pairing
+    must tell held-out (validation) classes apart far above 5-way chance."""
+    import numpy as np
+    import torch
+    from types import SimpleNamespace
+
+    from graspdiagram.learning.cpcvv.slots import partition_classes
+    from graspdiagram.learning.cpcvv.train import TrainConfig, ViewCache, train_one_net
+
+    rng = np.random.default_rng(0)
+    n_classes, images, views, dim = 40, 4, 2, 16
+    centres = rng.normal(size=(n_classes, dim))
+    labels = np.repeat(np.arange(n_classes), images)
+    cnn = centres[labels][:, None, :] + 0.35 * rng.normal(size=(len(labels), views, dim))
+    cache = ViewCache((torch.tensor(cnn, dtype=torch.float16), torch.zeros(len(labels), views, 0)),
+                      labels, [f"c{i}" for i in range(n_classes)], [""] * len(labels))
+    part = partition_classes(cache.class_names, [], 5, 0)
+    backbone = SimpleNamespace(feature_dim=dim, make_tail=lambda: torch.nn.Linear(dim, dim))
+    cfg = TrainConfig(pairing=pairing, epochs=4, pairs_per_epoch=1024, batch_size=32, val_pairs=200,
+                      val_ways=5)
+    _, summary = train_one_net(0, part, cache, backbone, cfg, torch.device("cpu"), progress=False)
+    assert len(summary["history"]["val_loss"]) == 4
+    assert summary["val_oneshot_5way"] > 0.7, summary  # chance: 0.2

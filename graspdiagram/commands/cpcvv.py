@@ -56,6 +56,10 @@ def register(sub, bench_sub) -> None:
                    help="backbone depth kept frozen and shared (efficientnet_lite0: blocks of 16, 17 = all "
                         "and the head conv; default: the backbone's)")
     p.add_argument("--epochs", type=int, default=None)
+    p.add_argument("--pairing", choices=("random", "in_batch"), default="random",
+                   help="random: independent pairs, half positive (default, the paper's); in_batch: "
+                        "2 images per class in a batch, each paired with its class mate and its "
+                        "nearest and some random other-class images (measured worse, see models/cpcvv)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--split-seed", type=int, default=0, help="seed of the train/test class split")
     p.add_argument("--test-fraction", type=float, default=0.1, help="share of classes held out for testing")
@@ -138,6 +142,7 @@ def _train_cpcvv(args) -> int:
     cfg.test_fraction = args.test_fraction
     cfg.device = args.device
     cfg.freeze = args.freeze
+    cfg.pairing = args.pairing
     if args.epochs is not None:
         cfg.epochs = args.epochs
     card = train_cpcvv(args.data, args.out, cfg, command=_train_command(args))
@@ -171,6 +176,7 @@ def _train_command(args) -> str:
         parts.append(f"--freeze {args.freeze}")
     if args.epochs is not None:
         parts.append(f"--epochs {args.epochs}")
+    parts.append(f"--pairing {args.pairing}")
     if args.quick:
         parts.append("--quick")
     return " ".join(parts)

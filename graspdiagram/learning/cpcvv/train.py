@@ -52,8 +52,16 @@ class TrainConfig:
     threads: int = 2
     save_half: bool = False
     colour_histogram: bool = True  # append the masked HSV histogram to the CNN features
-    hard_negative_fraction: float = 0.0  # share of negatives drawn from look-alike classes (measured: no gain)
-    lookalikes: int = 20  # how many look-alike classes per class
+    # "random" (the paper's): independent pairs, half positive, two images each.
+    # "in_batch": each step embeds batch_size images (2 of each of batch_size/2 classes); every
+    # image is paired with its class mate, with the `hard_negatives` other-class images of the
+    # batch nearest to it in the net's current feature space and with `random_negatives`
+    # others; an epoch embeds half the images. Measured against "random" on the shipped data
+    # (models/cpcvv/README.md): +0.4 points soft on held-out synthetic classes, -1.5 on
+    # random_urdfs, and far fewer true matches above the 0.9 threshold. Not the default.
+    pairing: str = "random"
+    hard_negatives: int = 3
+    random_negatives: int = 3
     augment: AugmentConfig = field(default_factory=AugmentConfig)
 
     @classmethod
@@ -124,20 +132,14 @@ def _by_class(labels: np.ndarray, classes: np.ndarray) -> dict[int, np.ndarray]:
 
 
 def sample_pairs(index: dict[int, np.ndarray], n: int, views: int, rng: np.random.Generator,
-                 clean: bool = False, neighbours: dict[int, np.ndarray] | None = None,
-                 hard_fraction: float = 0.0) -> tuple[np.ndarray, ...]:
+                 clean: bool = False) -> tuple[np.ndarray, ...]:
     """n pairs (image a, view a, image b, view b, same?) from the classes in `index`, half
-    positive; classes are drawn uniformly so big classes do not dominate. A share
-    `hard_fraction` of the negatives comes from each class's look-alike classes
-    (`neighbours`), the rest from any other class."""
+    positive; classes are drawn uniformly so big classes do not dominate."""
     classes = np.array(sorted(index))
     ca = rng.choice(classes, n)
     same = rng.random(n) < 0.5
     cb = ca.copy()
-    hard = (~same) & (rng.random(n) < hard_fraction) if neighbours else np.zeros(n, bool)
-    for j in np.nonzero(hard)[0]:
-        cb[j] = rng.choice(neighbours[int(ca[j])])
-    for j in np.nonzero(~same & ~hard)[0]:
+    for j in np.nonzero(~same)[0]:
         while cb[j] == ca[j]:
             cb[j] = rng.choice(classes)
     ia = np.array([rng.choice(index[c]) for c in ca])
@@ -152,27 +154,57 @@ def sample_pairs(index: dict[int, np.ndarray], n: int, views: int, rng: np.rando
     return ia, va, ib, vb, same.astype(np.float32)
 
 
-def lookalike_classes(cache: "ViewCache", class_idx: np.ndarray, n_neighbours: int) -> dict[int, np.ndarray]:
-    """For each class, the classes nearest to it in the frozen trunk's feature space (mean of
-    its clean views): the negatives random pairs rarely show."""
+def sample_class_batch(index: dict[int, np.ndarray], n_classes: int, views: int,
+                       rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(images, views, labels) of 2 * n_classes images: two distinct images (one image twice,
+    in two views, where a class has only one) of each of n_classes distinct classes."""
+    classes = np.array(sorted(index))
+    chosen = rng.choice(classes, min(n_classes, len(classes)), replace=False)
+    images = np.concatenate([rng.choice(index[c], 2, replace=len(index[c]) < 2) for c in chosen])
+    return images, rng.integers(0, views, len(images)), np.repeat(chosen, 2)
+
+
+def in_batch_pairs(emb, labels: np.ndarray, hard: int, rand: int,
+                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(first, second, same?) pair indices into a batch of embeddings (N, D): every same-class
+    pair once, and for each image its `hard` nearest other-class images (largest dot product:
+    the CNN features' cosine plus the colour histograms' overlap) and `rand` random others."""
+    n = len(labels)
+    other = labels[:, None] != labels[None, :]
+    i, j = np.nonzero(np.triu(~other, 1))
+    first, second = [i], [j]
+    hard = min(hard, int(other.sum(1).min()))
+    if hard:
+        sim = (emb @ emb.T).cpu().numpy().astype(np.float64)
+        sim[~other] = -np.inf
+        near = np.argpartition(-sim, hard - 1, axis=1)[:, :hard]
+        first.append(np.repeat(np.arange(n), hard))
+        second.append(near.ravel())
+    for a in range(n) if rand else ():
+        pool = np.nonzero(other[a])[0]
+        picks = rng.choice(pool, min(rand, len(pool)), replace=False)
+        first.append(np.full(len(picks), a))
+        second.append(picks)
+    first, second = np.concatenate(first), np.concatenate(second)
+    return first, second, (labels[first] == labels[second]).astype(np.float32)
+
+
+def in_batch_loss(net, feats, labels: np.ndarray, hard: int, rand: int, rng: np.random.Generator,
+                  device):
+    """Class-balanced BCE over the batch's pairs (in_batch_pairs): the positives' mean and the
+    negatives' mean weigh half each, as with half-positive random pairs. Returns
+    (loss, positive-pair accuracy, negative-pair accuracy)."""
     import torch
 
-    cnn, colour = cache.features
-    f = cnn[:, 0].float()
-    if f.dim() == 4:
-        f = f.mean(dim=(2, 3))
-    f = f.reshape(len(f), -1)
-    parts = [torch.nn.functional.normalize(f, dim=1)]
-    if colour.shape[-1]:
-        parts.append(torch.nn.functional.normalize(colour[:, 0].float(), dim=1))
-    f = torch.cat(parts, dim=1)
-    means = torch.stack([f[torch.from_numpy(np.nonzero(cache.labels == c)[0])].mean(0) for c in class_idx])
-    means = torch.nn.functional.normalize(means, dim=1)
-    sim = means @ means.T
-    sim.fill_diagonal_(-2.0)
-    m = min(n_neighbours, len(class_idx) - 1)
-    top = torch.topk(sim, m, dim=1).indices.numpy()
-    return {int(c): class_idx[top[j]] for j, c in enumerate(class_idx)}
+    emb = net.embed(feats)
+    i, j, same = in_batch_pairs(emb.detach(), labels, hard, rand, rng)
+    logit = net.head(emb[torch.from_numpy(i)], emb[torch.from_numpy(j)])
+    y = torch.from_numpy(same).to(device)
+    bce = torch.nn.functional.binary_cross_entropy_with_logits(logit, y, reduction="none")
+    pos, neg = y > 0.5, y < 0.5
+    loss = 0.5 * bce[pos].mean() + 0.5 * bce[neg].mean()
+    correct = (logit > 0) == pos
+    return loss, float(correct[pos].float().mean()), float(correct[neg].float().mean())
 
 
 def _pair_batches(cache_feats, pairs, batch_size, device):
@@ -211,11 +243,9 @@ def train_one_net(i: int, part: SlotPartition, cache: ViewCache, backbone, cfg: 
     train_index = _by_class(cache.labels, train_idx)
     val_index = _by_class(cache.labels, val_idx)
     val_pairs = sample_pairs(val_index, cfg.val_pairs, 1, np.random.default_rng([cfg.seed, 8, i]), clean=True)
-    neighbours = lookalike_classes(cache, train_idx, cfg.lookalikes) if cfg.hard_negative_fraction > 0 else None
 
     net = SiameseNet(backbone.make_tail(), backbone.feature_dim, cfg.dropout).to(device)
     opt = torch.optim.Adam([p for p in net.parameters() if p.requires_grad], lr=cfg.lr)
-    loss_fn = torch.nn.BCEWithLogitsLoss(reduction="sum")
     V = cache.features[0].shape[1]
     history = {k: [] for k in ("train_loss", "train_acc", "val_loss", "val_acc", "val_oneshot")}
     best, best_loss, best_epoch = None, math.inf, -1
@@ -223,24 +253,15 @@ def train_one_net(i: int, part: SlotPartition, cache: ViewCache, backbone, cfg: 
     bar = tqdm(total=cfg.epochs * steps, desc=f"net {i + 1}/{part.k}", unit="step", disable=not progress)
     for epoch in range(cfg.epochs):
         net.train()
-        pairs = sample_pairs(train_index, cfg.pairs_per_epoch, V, rng, neighbours=neighbours,
-                             hard_fraction=cfg.hard_negative_fraction)
-        tot, correct, n = 0.0, 0, 0
-        for a, b, y in _pair_batches(cache.features, pairs, cfg.batch_size, device):
-            logit = net(a, b)
-            loss = loss_fn(logit, y)
-            opt.zero_grad(set_to_none=True)
-            (loss / len(y)).backward()
-            opt.step()
-            tot += float(loss.detach())
-            correct += int(((logit > 0) == (y > 0.5)).sum())
-            n += len(y)
-            bar.update(1)
+        if cfg.pairing == "in_batch":
+            train_loss, train_acc = _in_batch_epoch(net, opt, cache, train_index, cfg, steps, V, rng, device, bar)
+        else:
+            train_loss, train_acc = _random_pair_epoch(net, opt, cache, train_index, cfg, V, rng, device, bar)
         vl, va, v1 = validate(net, cache, val_idx, val_pairs, cfg.val_ways,
                               np.random.default_rng([cfg.seed, 9, i]), device)
-        for key, val in zip(history, (tot / n, correct / n, vl, va, v1)):
+        for key, val in zip(history, (train_loss, train_acc, vl, va, v1)):
             history[key].append(float(val))
-        bar.set_postfix(train=f"{tot / n:.3f}", val=f"{vl:.3f}", acc1=f"{v1:.3f}")
+        bar.set_postfix(train=f"{train_loss:.3f}", val=f"{vl:.3f}", acc1=f"{v1:.3f}")
         if vl < best_loss:
             best_loss, best_epoch = vl, epoch
             best = copy.deepcopy(net.state_dict())
@@ -252,6 +273,41 @@ def train_one_net(i: int, part: SlotPartition, cache: ViewCache, backbone, cfg: 
                f"val_oneshot_{cfg.val_ways}way": history["val_oneshot"][best_epoch],
                "train_classes": len(train_idx), "val_classes": len(val_idx), "history": history}
     return net, summary
+
+
+def _random_pair_epoch(net, opt, cache, train_index, cfg, V, rng, device, bar):
+    """One epoch of independent pairs; returns (mean BCE, pair accuracy)."""
+    import torch
+
+    pairs = sample_pairs(train_index, cfg.pairs_per_epoch, V, rng)
+    tot, correct, n = 0.0, 0, 0
+    for a, b, y in _pair_batches(cache.features, pairs, cfg.batch_size, device):
+        logit = net(a, b)
+        loss = torch.nn.functional.binary_cross_entropy_with_logits(logit, y, reduction="sum")
+        opt.zero_grad(set_to_none=True)
+        (loss / len(y)).backward()
+        opt.step()
+        tot += float(loss.detach())
+        correct += int(((logit > 0) == (y > 0.5)).sum())
+        n += len(y)
+        bar.update(1)
+    return tot / n, correct / n
+
+
+def _in_batch_epoch(net, opt, cache, train_index, cfg, steps, V, rng, device, bar):
+    """One epoch of in-batch pairs; returns (mean balanced BCE, balanced pair accuracy)."""
+    tot, acc = 0.0, 0.0
+    for _ in range(steps):
+        images, views, labels = sample_class_batch(train_index, cfg.batch_size // 2, V, rng)
+        loss, acc_pos, acc_neg = in_batch_loss(net, take(cache.features, images, views, device), labels,
+                                               cfg.hard_negatives, cfg.random_negatives, rng, device)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        tot += float(loss.detach())
+        acc += (acc_pos + acc_neg) / 2
+        bar.update(1)
+    return tot / steps, acc / steps
 
 
 def validate(net, cache: ViewCache, class_idx: np.ndarray, pairs, ways: int, rng, device):
