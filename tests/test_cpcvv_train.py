@@ -49,6 +49,18 @@ def test_held_out_classes_beat_chance(trained, tmp_path):
     assert r["accuracy_single"] >= 0.35, r
 
 
+def test_colour_bench_scores_each_descriptor_alone(trained, tmp_path):
+    data, _ = trained
+    report = tmp_path / "colour.json"
+    assert main(["bench", "colour", "--data", str(data), "--ways", "5", "--split", "train",
+                 "--json", str(report)]) == 0
+    r = json.loads(report.read_text())
+    assert r["classes"] == 22 and r["split"] == "train"  # 24 classes, the default split holds 10% (2) out
+    assert set(r["accuracy_colour_only"]) == {"hsv_hard", "hs_soft"}
+    for acc in r["accuracy_colour_only"].values():  # colour alone tells these classes apart well above chance (0.2)
+        assert 0.4 <= acc <= 1.0, r
+
+
 def test_convnext_small_is_selectable_and_warns_without_weights():
     import torch
 
@@ -69,21 +81,56 @@ def test_unknown_backbone_is_a_clear_error(tmp_path):
                  "--out", str(tmp_path / "o")]) == 2
 
 
-def test_colour_histogram_counts_object_pixels_only():
+@pytest.mark.parametrize("name", ["hsv_hard", "hs_soft"])
+def test_colour_descriptor_counts_object_pixels_only(name):
     import numpy as np
     import torch
 
-    from graspdiagram.learning.cpcvv.backbones import COLOUR_BINS, _colour_histogram_module
+    from graspdiagram.learning.cpcvv.backbones import _colour_module, colour_dim
 
     img = np.zeros((2, 3, 8, 8), np.uint8)
     img[0, 0, :4] = 250  # top half pure red, bottom half black background
     img[1, 2, :, :2] = 200  # a blue strip
     img[1, :, :, 2:4] = 120  # a grey strip
-    h = _colour_histogram_module()(torch.from_numpy(img)).numpy() ** 2  # back to frequencies
-    assert h.shape == (2, int(np.prod(COLOUR_BINS)))
+    h = _colour_module(name)(torch.from_numpy(img)).numpy() ** 2  # back to frequencies
+    assert h.shape == (2, colour_dim(name))
     np.testing.assert_allclose(h.sum(axis=1), 1.0, rtol=1e-6)
-    assert h[0].max() == 1.0  # every object pixel in one bin: background ignored
-    assert np.sort(h[1])[-2:] == pytest.approx([0.5, 0.5])
+    if name == "hsv_hard":
+        assert h[0].max() == 1.0  # every object pixel in one bin: background ignored
+        assert np.sort(h[1])[-2:] == pytest.approx([0.5, 0.5])
+    else:  # soft bins share the mass with neighbours, but blue and grey never overlap
+        blue = _colour_module(name)(torch.from_numpy(img[1:2, :, :, :2].copy())).numpy()
+        grey = _colour_module(name)(torch.from_numpy(img[1:2, :, :, 2:4].copy())).numpy()
+        assert float((blue * grey).sum()) == pytest.approx(0.0, abs=1e-6)
+
+
+def _uniform_colour(rgb):
+    """A (1, 3, 8, 8) uint8 image: a 4 x 4 patch of one colour on the black background."""
+    import numpy as np
+    import torch
+
+    img = np.zeros((1, 3, 8, 8), np.uint8)
+    img[0, :, 2:6, 2:6] = np.asarray(rgb, np.uint8)[:, None, None]
+    return torch.from_numpy(img)
+
+
+def test_soft_colour_bins_keep_one_colour_under_light_changes():
+    """A colour seen bright or dim, or with a hue a few degrees off, overlaps itself (the
+    Bhattacharyya coefficient of the two descriptors) far more under hs_soft than under the
+    hard HSV bins, and stays apart from a different colour."""
+    from graspdiagram.learning.cpcvv.backbones import _colour_module
+
+    def overlap(name, a, b):
+        m = _colour_module(name)
+        return float((m(_uniform_colour(a)) * m(_uniform_colour(b))).sum())
+
+    bright, dim = (200, 60, 40), (110, 33, 22)  # same hue and saturation, 55% of the light
+    assert overlap("hs_soft", bright, dim) == pytest.approx(1.0, abs=1e-5)
+    assert overlap("hsv_hard", bright, dim) == pytest.approx(0.0, abs=1e-6)
+    hue_a, hue_b = (200, 115, 40), (200, 125, 40)  # hue 28 and 32 degrees, either side of a hard bin edge
+    assert overlap("hs_soft", hue_a, hue_b) > 0.9
+    assert overlap("hsv_hard", hue_a, hue_b) == pytest.approx(0.0, abs=1e-6)
+    assert overlap("hs_soft", bright, (40, 60, 200)) == pytest.approx(0.0, abs=1e-6)
 
 
 def test_class_batch_draws_two_distinct_images_of_distinct_classes():

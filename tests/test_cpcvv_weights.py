@@ -33,7 +33,7 @@ def _card(bb, k=2):
     return {"format": "graspdiagram-cpcvv", "version": 1, "k": k,
             "network": {"backbone": bb.name, "freeze": bb.freeze, "backbone_weights": None,
                         "backbone_sha256": bb.weights_sha256, "feature_dim": bb.feature_dim,
-                        "input_size": 64, "dropout": 0.3, "colour_histogram": bb.colour_dim > 0},
+                        "input_size": 64, "dropout": 0.3, "colour": "hs_soft"},
             "split": {"slots": [["a"], ["b"]], "test_classes": []}}
 
 
@@ -56,6 +56,28 @@ def test_round_trip_gives_identical_outputs(tmp_path, head_only_backbone):
     e = ref.embeddings(x)
     torch.testing.assert_close(loaded.prob_matrix(e, e), ref.prob_matrix(e, e))
     assert card["k"] == 2
+
+
+@pytest.mark.parametrize("colour", ["hsv_hard", "none", "legacy"])
+def test_card_names_the_colour_descriptor_the_nets_were_trained_with(tmp_path, colour):
+    """Cards name the colour descriptor and loading rebuilds it; cards from before the field
+    said only `colour_histogram: true`, which meant the hard HSV bins."""
+    bb = build_backbone("efficientnet_lite0", None, 17, "hsv_hard" if colour == "legacy" else colour)
+    nets = [SiameseNet(bb.make_tail(), bb.feature_dim).eval() for _ in range(2)]
+    card = _card(bb)
+    if colour == "legacy":
+        del card["network"]["colour"]
+        card["network"]["colour_histogram"] = True
+    else:
+        card["network"]["colour"] = colour
+    save_ensemble(tmp_path, nets, card)
+    loaded, _ = load_ensemble(tmp_path)
+    x = torch.randint(0, 255, (3, 3, 64, 64), dtype=torch.uint8)
+    torch.testing.assert_close(loaded.embeddings(x), CPCVVEnsemble(bb.trunk, nets).embeddings(x))
+    card["network"]["colour"] = "rainbow"
+    (tmp_path / CARD_FILE).write_text(json.dumps(card))
+    with pytest.raises(ModelFileError, match="colour descriptor"):
+        load_ensemble(tmp_path)
 
 
 def test_pickle_disguised_as_weights_is_refused_without_running(tmp_path, head_only_backbone):

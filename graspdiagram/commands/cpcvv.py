@@ -1,4 +1,4 @@
-"""CP-CVV sub-commands: `data synth`, `data render`, `train cpcvv`, `bench cpcvv`.
+"""CP-CVV sub-commands: `data synth`, `data render`, `train cpcvv`, `bench cpcvv`, `bench colour`.
 
 Heavy imports (torch, pydrake) happen inside the handlers so `graspdiagram --help` stays fast.
 """
@@ -8,6 +8,8 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+
+from graspdiagram.learning.cpcvv.backbones import COLOUR_DESCRIPTORS  # numpy only: torch loads lazily
 
 
 def _group(sub, name: str, help_text: str):
@@ -60,6 +62,10 @@ def register(sub, bench_sub) -> None:
                    help="random: independent pairs, half positive (default, the paper's); in_batch: "
                         "2 images per class in a batch, each paired with its class mate and its "
                         "nearest and some random other-class images (measured worse, see models/cpcvv)")
+    p.add_argument("--colour", choices=COLOUR_DESCRIPTORS, default="hs_soft",
+                   help="colour descriptor beside the CNN features: hs_soft (default, the shipped "
+                        "weights': soft hue x saturation bins, greys by value), hsv_hard (hard HSV "
+                        "bins, the weights before) or none")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--split-seed", type=int, default=0, help="seed of the train/test class split")
     p.add_argument("--test-fraction", type=float, default=0.1, help="share of classes held out for testing")
@@ -77,6 +83,15 @@ def register(sub, bench_sub) -> None:
     p.add_argument("--all-classes", action="store_true",
                    help="use every class, even ones the weights were trained on (not an honest test)")
     p.set_defaults(func=_bench_cpcvv)
+
+    p = bench_sub.add_parser("colour", help="one-shot C-way accuracy of each colour descriptor alone")
+    p.add_argument("--data", required=True, type=Path)
+    p.add_argument("--ways", type=int, default=15)
+    p.add_argument("--split", choices=("all", "train", "test"), default="all",
+                   help="classes of the training default split (seed 0, 10%% test) to use")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", required=True, type=Path)
+    p.set_defaults(func=_bench_colour)
 
 
 def _data_synth(args) -> int:
@@ -143,6 +158,7 @@ def _train_cpcvv(args) -> int:
     cfg.device = args.device
     cfg.freeze = args.freeze
     cfg.pairing = args.pairing
+    cfg.colour = args.colour
     if args.epochs is not None:
         cfg.epochs = args.epochs
     card = train_cpcvv(args.data, args.out, cfg, command=_train_command(args))
@@ -165,6 +181,18 @@ def _bench_cpcvv(args) -> int:
     return 0
 
 
+def _bench_colour(args) -> int:
+    from graspdiagram.atomic import write_json
+    from graspdiagram.bench.colour import ColourBenchConfig, run_colour_bench
+
+    result = run_colour_bench(args.data, ColourBenchConfig(ways=args.ways, seed=args.seed, split=args.split))
+    result["command"] = (f"graspdiagram bench colour --data {args.data} --ways {args.ways} "
+                         f"--split {args.split} --seed {args.seed} --json {args.json}")
+    write_json(args.json, result, indent=1)
+    print(json.dumps(result["accuracy_colour_only"], indent=1))
+    return 0
+
+
 def _train_command(args) -> str:
     """The command as parsed, every option spelled out (what the card records)."""
     parts = ["graspdiagram train cpcvv", f"--data {args.data}", f"--k {args.k}",
@@ -177,6 +205,7 @@ def _train_command(args) -> str:
     if args.epochs is not None:
         parts.append(f"--epochs {args.epochs}")
     parts.append(f"--pairing {args.pairing}")
+    parts.append(f"--colour {args.colour}")
     if args.quick:
         parts.append("--quick")
     return " ".join(parts)

@@ -51,7 +51,7 @@ class TrainConfig:
     device: str = "auto"
     threads: int = 2
     save_half: bool = False
-    colour_histogram: bool = True  # append the masked HSV histogram to the CNN features
+    colour: str = "hs_soft"  # colour descriptor appended to the CNN features (backbones.COLOUR_DESCRIPTORS)
     # "random" (the paper's): independent pairs, half positive, two images each.
     # "in_batch": each step embeds batch_size images (2 of each of batch_size/2 classes); every
     # image is paired with its class mate, with the `hard_negatives` other-class images of the
@@ -383,7 +383,7 @@ def train_cpcvv(data_root: Path, out_dir: Path, cfg: TrainConfig, command: str =
     part = partition_classes(list(split.train), list(split.test), cfg.k, cfg.seed)
     train_classes = [c for c in classes if c.name in set(split.train)]
 
-    backbone = build_backbone(cfg.backbone, cfg.backbone_weights, cfg.freeze, cfg.colour_histogram,
+    backbone = build_backbone(cfg.backbone, cfg.backbone_weights, cfg.freeze, cfg.colour,
                               cfg.projection)
     backbone.trunk.to(device)
     cache = build_view_cache(train_classes, backbone.trunk, cfg, cfg.views_per_image, device,
@@ -407,7 +407,7 @@ def train_cpcvv(data_root: Path, out_dir: Path, cfg: TrainConfig, command: str =
             "backbone_weights": cfg.backbone_weights, "backbone_sha256": backbone.weights_sha256,
             "backbone_source": backbone.weights_source, "feature_dim": backbone.feature_dim,
             "input_size": cfg.input_size, "dropout": cfg.dropout,
-            "colour_histogram": cfg.colour_histogram, "colour_dim": backbone.colour_dim,
+            "colour": cfg.colour, "colour_dim": backbone.colour_dim,
             "projection": cfg.projection,
             "head": "product -> Dropout/Linear(512)/BN/ReLU -> Dropout/Linear(64)/BN/Sigmoid -> Dropout/Linear(1)/Sigmoid",
             "output": "P(same object)",

@@ -64,6 +64,14 @@ def read_card(folder: Path) -> dict:
     return card
 
 
+def card_colour(net_cfg: dict) -> str:
+    """The card's colour descriptor; the first cards said only whether a (hard-binned HSV)
+    histogram was used."""
+    if "colour" in net_cfg:
+        return net_cfg["colour"]
+    return "hsv_hard" if net_cfg.get("colour_histogram") else "none"
+
+
 def load_ensemble(folder: Path | None = None, backbone_weights: str | None = None, device: str = "cpu"):
     """(CPCVVEnsemble in eval mode, card) from a trained folder (default: shipped models/cpcvv)."""
     from safetensors import SafetensorError
@@ -76,7 +84,7 @@ def load_ensemble(folder: Path | None = None, backbone_weights: str | None = Non
     card = read_card(folder)
     net_cfg = card["network"]
     weights = backbone_weights or net_cfg.get("backbone_weights")
-    bb = build_backbone(net_cfg["backbone"], weights, net_cfg["freeze"], net_cfg.get("colour_histogram", False),
+    bb = build_backbone(net_cfg["backbone"], weights, net_cfg["freeze"], card_colour(net_cfg),
                         net_cfg.get("projection", 0))
     if net_cfg.get("backbone_sha256") and bb.weights_sha256 != net_cfg["backbone_sha256"]:
         raise ModelFileError(
