@@ -86,21 +86,21 @@ def test_colour_descriptor_counts_object_pixels_only(name):
     import numpy as np
     import torch
 
-    from graspdiagram.learning.cpcvv.backbones import _colour_module, colour_dim
+    from graspdiagram.learning.cpcvv.backbones import colour_module, colour_dim
 
     img = np.zeros((2, 3, 8, 8), np.uint8)
     img[0, 0, :4] = 250  # top half pure red, bottom half black background
     img[1, 2, :, :2] = 200  # a blue strip
     img[1, :, :, 2:4] = 120  # a grey strip
-    h = _colour_module(name)(torch.from_numpy(img)).numpy() ** 2  # back to frequencies
+    h = colour_module(name)(torch.from_numpy(img)).numpy() ** 2  # back to frequencies
     assert h.shape == (2, colour_dim(name))
     np.testing.assert_allclose(h.sum(axis=1), 1.0, rtol=1e-6)
     if name == "hsv_hard":
         assert h[0].max() == 1.0  # every object pixel in one bin: background ignored
         assert np.sort(h[1])[-2:] == pytest.approx([0.5, 0.5])
     else:  # soft bins share the mass with neighbours, but blue and grey never overlap
-        blue = _colour_module(name)(torch.from_numpy(img[1:2, :, :, :2].copy())).numpy()
-        grey = _colour_module(name)(torch.from_numpy(img[1:2, :, :, 2:4].copy())).numpy()
+        blue = colour_module(name)(torch.from_numpy(img[1:2, :, :, :2].copy())).numpy()
+        grey = colour_module(name)(torch.from_numpy(img[1:2, :, :, 2:4].copy())).numpy()
         assert float((blue * grey).sum()) == pytest.approx(0.0, abs=1e-6)
 
 
@@ -118,10 +118,10 @@ def test_soft_colour_bins_keep_one_colour_under_light_changes():
     """A colour seen bright or dim, or with a hue a few degrees off, overlaps itself (the
     Bhattacharyya coefficient of the two descriptors) far more under hs_soft than under the
     hard HSV bins, and stays apart from a different colour."""
-    from graspdiagram.learning.cpcvv.backbones import _colour_module
+    from graspdiagram.learning.cpcvv.backbones import colour_module
 
     def overlap(name, a, b):
-        m = _colour_module(name)
+        m = colour_module(name)
         return float((m(_uniform_colour(a)) * m(_uniform_colour(b))).sum())
 
     bright, dim = (200, 60, 40), (110, 33, 22)  # same hue and saturation, 55% of the light

@@ -28,12 +28,11 @@ class ColourBenchConfig:
 
 def run_colour_bench(data_root: Path, cfg: ColourBenchConfig, progress: bool = True) -> dict:
     import torch
-    from tqdm import tqdm
 
-    from graspdiagram.data.fss import load_pair, scan_fss, split_classes
+    from graspdiagram.bench.cpcvv import load_net_inputs
+    from graspdiagram.data.fss import scan_fss, split_classes
     from graspdiagram.learning.cpcvv import oneshot
-    from graspdiagram.learning.cpcvv.augment import net_input, to_tensor
-    from graspdiagram.learning.cpcvv.backbones import COLOUR_DESCRIPTORS, _colour_module
+    from graspdiagram.learning.cpcvv.backbones import COLOUR_DESCRIPTORS, colour_module
     from graspdiagram.learning.cpcvv.train import TrainConfig
 
     classes = scan_fss(data_root)
@@ -45,12 +44,7 @@ def run_colour_bench(data_root: Path, cfg: ColourBenchConfig, progress: bool = T
     if len(classes) < cfg.ways:
         raise GraspDiagramError(f"{len(classes)} classes in {data_root} ({cfg.split}) for {cfg.ways}-way rounds",
                                 "use a data folder with more classes, or lower --ways")
-    images, labels = [], []
-    for ci, c in enumerate(tqdm(classes, desc="load", unit="class", disable=not progress)):
-        for img, msk in zip(c.images, c.masks):
-            images.append(net_input(*load_pair(img, msk), cfg.input_size))
-            labels.append(ci)
-    x, labels = to_tensor(np.stack(images)), np.array(labels)
+    x, labels = load_net_inputs(classes, cfg.input_size, progress)
 
     rng = np.random.default_rng(cfg.seed)
     rounds = [oneshot.make_round(labels, cfg.ways, rng) for _ in range(cfg.rounds)]
@@ -58,7 +52,7 @@ def run_colour_bench(data_root: Path, cfg: ColourBenchConfig, progress: bool = T
     for name in COLOUR_DESCRIPTORS:
         if name == "none":
             continue
-        module = _colour_module(name)
+        module = colour_module(name)
         with torch.no_grad():
             hist = torch.cat([module(x[s:s + 256]) for s in range(0, len(x), 256)]).numpy()
         per_round = []

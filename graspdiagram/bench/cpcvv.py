@@ -36,9 +36,8 @@ def run_bench(data_root: Path, weights_dir: Path | None, cfg: BenchConfig, progr
     import torch
     from tqdm import tqdm
 
-    from graspdiagram.data.fss import load_pair, scan_fss
+    from graspdiagram.data.fss import scan_fss
     from graspdiagram.learning.cpcvv import oneshot
-    from graspdiagram.learning.cpcvv.augment import net_input, to_tensor
     from graspdiagram.learning.cpcvv.match import CPCVVMatcher
 
     torch.set_num_threads(cfg.threads)
@@ -55,15 +54,7 @@ def run_bench(data_root: Path, weights_dir: Path | None, cfg: BenchConfig, progr
             f"({len(excluded)} were left out as training classes)",
             "use a data folder with more classes, or lower --ways")
 
-    size = matcher.input_size
-    images, labels = [], []
-    for ci, c in enumerate(tqdm(classes, desc="load", unit="class", disable=not progress)):
-        for img, msk in zip(c.images, c.masks):
-            rgb, mask = load_pair(img, msk)
-            images.append(net_input(rgb, mask, size))
-            labels.append(ci)
-    labels = np.array(labels)
-    x = to_tensor(np.stack(images))
+    x, labels = load_net_inputs(classes, matcher.input_size, progress)
     ens = matcher.ensemble
     t0 = time.perf_counter()
     emb = torch.cat([ens.embeddings(x[s:s + 256]) for s in
@@ -118,6 +109,22 @@ def run_bench(data_root: Path, weights_dir: Path | None, cfg: BenchConfig, progr
     result["environment"] = {"torch": torch.__version__, "threads": cfg.threads,
                              "cpu": platform.processor() or platform.machine()}
     return result
+
+
+def load_net_inputs(classes, size: int, progress: bool = True):
+    """Every image of `classes` as the nets see it: (uint8 tensor (N, 3, S, S), labels (N,)
+    indexing `classes`)."""
+    from tqdm import tqdm
+
+    from graspdiagram.data.fss import load_pair
+    from graspdiagram.learning.cpcvv.augment import net_input, to_tensor
+
+    images, labels = [], []
+    for ci, c in enumerate(tqdm(classes, desc="load", unit="class", disable=not progress)):
+        for img, msk in zip(c.images, c.masks):
+            images.append(net_input(*load_pair(img, msk), size))
+            labels.append(ci)
+    return to_tensor(np.stack(images)), np.array(labels)
 
 
 def time_matcher(matcher, classes, cfg: BenchConfig, n_candidates: int = 10, n_stored: int = 15) -> dict:

@@ -108,7 +108,7 @@ def _linear_bins(t, n: int, circular: bool = False):
     return (i0, 1 - w), (torch.clamp(i0 + 1, max=n - 1), w)
 
 
-def _colour_module(name: str):
+def colour_module(name: str):
     """The colour descriptor `name` as a module: uint8 images (N, 3, S, S) -> (N, colour_dim).
 
     Histograms are of the object's pixels only (background is exactly black), normalised and
@@ -156,7 +156,7 @@ def _trunk(cnn, colour: str):
         def __init__(self):
             super().__init__()
             self.cnn = cnn
-            self.colour = _colour_module(colour) if colour != "none" else None
+            self.colour = colour_module(colour) if colour != "none" else None
 
         def forward(self, x):
             c = self.colour(x) if self.colour is not None else x.new_zeros((x.shape[0], 0), dtype=torch.float32)
