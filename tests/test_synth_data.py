@@ -10,9 +10,11 @@ import pytest
 from graspdiagram.data import meshes
 from graspdiagram.data.fss import load_pair, masked_crop, scan_fss, split_classes
 from graspdiagram.data.render import RenderConfig, discover_models, render_models
-from graspdiagram.data.synth_classes import (FAMILIES, GENERATOR_VERSION, make_class,
+from graspdiagram.data.synth_classes import (GENERATOR_VERSION, families, make_class,
                                              synthesize_dataset, texture_image)
-from graspdiagram.errors import ModelFileError
+from graspdiagram.errors import GraspDiagramError, ModelFileError
+
+V2_FINGERPRINT = "21b47356909898df324351a726bfabfea430a567b3d1cb482191078f9f742e2f"
 
 
 def test_classes_are_deterministic_and_seeded():
@@ -39,7 +41,7 @@ def test_meshes_are_closed_outward_and_every_family_appears():
             assert np.all((m.uvs >= -1e-9) & (m.uvs <= 1 + 1e-9))
             size = np.ptp(m.vertices, axis=0).max()
             assert 0.005 < size < 0.6
-    assert seen == set(FAMILIES)
+    assert seen == set(families())
 
 
 def test_box_faces_wound_outward():
@@ -147,3 +149,74 @@ def test_split_is_seeded_and_disjoint():
     a, b = split_classes(names, 0.2, 4), split_classes(names, 0.2, 4)
     assert a == b and len(a.test) == 10 and not set(a.test) & set(a.train)
     assert split_classes(names, 0.2, 5).test != a.test
+
+
+def _fingerprint(version: int, n: int = 12) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    for i in range(n):
+        spec = make_class(i, 0, version)
+        h.update(spec.name.encode())
+        for part in spec.parts:  # to 0.1 mm, so the last bits of trigonometry do not matter
+            h.update(np.rint(part.mesh.vertices * 1e4).astype(np.int64).tobytes())
+    return h.hexdigest()
+
+
+def test_generator_version_2_still_makes_the_shipped_weights_data():
+    # The shipped models/cpcvv card names version 2 data. This fingerprint was taken with the
+    # generator code from before version 3 existed (whose OBJ files for synth_v2_s0 the
+    # version 2 path here still writes byte for byte).
+    assert _fingerprint(2) == V2_FINGERPRINT
+    specs = [make_class(i, 0, 2) for i in range(200)]
+    assert all(s.family in families(2) and "warp" not in s.params and s.version == 2 for s in specs)
+    assert "blob" not in families(2) and "blob" in families(3)
+    with pytest.raises(ValueError, match="unknown generator version"):
+        make_class(0, 0, 99)
+
+
+def test_version_3_warps_a_share_of_classes_and_keeps_them_closed():
+    specs = [make_class(i, 0, 3) for i in range(120)]
+    warped = [s for s in specs if "warp" in s.params]
+    assert 0.2 < len(warped) / len(specs) < 0.5
+    assert {s.family for s in specs} == set(families(3))
+    for s in warped:
+        for part in s.parts:
+            assert part.mesh.signed_volume() > 0, s.name
+
+
+def test_warp_follows_the_map_and_refuses_a_fold():
+    m = meshes.subdivided(meshes.box(0.2, 0.04, 0.04), max_edge=0.02)
+    assert np.linalg.norm(m.vertices[m.faces] - np.roll(m.vertices[m.faces], 1, axis=1), axis=-1).max() <= 0.02
+    assert m.signed_volume() == pytest.approx(0.2 * 0.04 * 0.04)
+    R = np.array([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]])
+    turned = meshes.warped(m, lambda p: p @ R.T)
+    np.testing.assert_allclose(turned.normals, m.normals @ R.T, atol=1e-6)
+
+    def bend(p, radius=0.1):  # bend the bar's x axis around a circle in the x-y plane
+        ang, r = p[:, 0] / radius, radius - p[:, 1]
+        return np.stack([r * np.sin(ang), radius - r * np.cos(ang), p[:, 2]], -1)
+
+    bent = meshes.warped(m, bend)
+    tri = bent.vertices[bent.faces]
+    face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    assert (np.einsum("ij,ij->i", face_n, bent.normals[bent.faces].mean(axis=1)) > 0).mean() > 0.99
+    ends = bent.vertices[np.abs(m.vertices[:, 0]) > 0.099]
+    assert ends[:, 1].min() > 0.015  # both ends now curve up, away from the straight bar
+    with pytest.raises(ValueError, match="folds"):
+        meshes.warped(m, lambda p: p * np.array([-1.0, 1, 1]))
+
+
+def test_star_surface_of_constant_radius_is_a_sphere():
+    m = meshes.star_surface(lambda d: np.full(d.shape[:-1], 0.05), nu=96, nv=64)
+    assert m.signed_volume() == pytest.approx(4 / 3 * np.pi * 0.05 ** 3, rel=0.01)
+    np.testing.assert_allclose(np.linalg.norm(m.vertices, axis=1), 0.05)
+
+
+def test_resuming_with_another_generator_version_is_refused(tiny_synth):
+    before = sorted(p for p in tiny_synth.rglob("*"))
+    with pytest.raises(GraspDiagramError, match="generator version 2 seed 5, not version 3"):
+        synthesize_dataset(tiny_synth, classes=5, images=3, seed=5, version=3, progress=False)
+    with pytest.raises(GraspDiagramError, match="seed 5"):
+        synthesize_dataset(tiny_synth, classes=5, images=3, seed=6, progress=False)
+    assert sorted(p for p in tiny_synth.rglob("*")) == before

@@ -9,6 +9,7 @@ import argparse
 import json
 from pathlib import Path
 
+from graspdiagram.data.synth_classes import GENERATOR_VERSION, GENERATOR_VERSIONS  # numpy only
 from graspdiagram.learning.cpcvv.backbones import COLOUR_DESCRIPTORS  # numpy only: torch loads lazily
 
 
@@ -33,6 +34,8 @@ def register(sub, bench_sub) -> None:
     p.add_argument("--images", type=int, default=10, help="images per class")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--size", type=int, default=160, help="image size in pixels")
+    p.add_argument("--generator-version", type=int, choices=GENERATOR_VERSIONS, default=GENERATOR_VERSION,
+                   help="shape generator version (older ones stay, to remake older weights' data)")
     p.set_defaults(func=_data_synth)
 
     p = data.add_parser("render", help="render a folder of URDF/SDF/OBJ models")
@@ -102,7 +105,9 @@ def _data_synth(args) -> int:
     report = synthesize_dataset(args.out, args.classes, args.images, args.seed,
                                 RenderConfig(image_size=args.size),
                                 command=f"graspdiagram data synth --out {args.out} --classes {args.classes} "
-                                        f"--images {args.images} --seed {args.seed} --size {args.size}")
+                                        f"--images {args.images} --seed {args.seed} --size {args.size} "
+                                        f"--generator-version {args.generator_version}",
+                                version=args.generator_version)
     return _print_render_report(report, args.out)
 
 

@@ -221,6 +221,55 @@ def prism(polygon_xy: np.ndarray, height: float, smooth_sides: bool = False) -> 
     return _outward(TriMesh.concat(parts))
 
 
+def star_surface(radius_fn, nu: int = 48, nv: int = 28) -> TriMesh:
+    """Closed surface r(d) * d over the unit directions d (a star-shaped solid: stones, fruit,
+    soap, toys); radius_fn maps directions (..., 3) to positive radii (...)."""
+    u = np.linspace(-np.pi, np.pi, nu + 1)
+    v = np.linspace(-np.pi / 2, np.pi / 2, nv + 1)
+    U, V = np.meshgrid(u, v, indexing="ij")
+    d = np.stack([np.cos(V) * np.cos(U), np.cos(V) * np.sin(U), np.sin(V)], -1)
+    d[:, 0] = [0.0, 0.0, -1.0]  # exact poles, so grid_surface shares their normal
+    d[:, -1] = [0.0, 0.0, 1.0]
+    return grid_surface(d * np.asarray(radius_fn(d))[..., None], wrap_u=True)
+
+
+def subdivided(mesh: TriMesh, max_edge: float, max_faces: int = 30000) -> TriMesh:
+    """Uniform midpoint subdivision (each triangle into four) until no edge is longer than
+    `max_edge` or another level would pass `max_faces`, so that a warp can bend flat faces.
+    Normals and UVs are interpolated; every triangle is split alike, so shared edges get the
+    same midpoints (no cracks)."""
+    m = mesh
+    while 4 * len(m.faces) <= max_faces:
+        tri = m.vertices[m.faces]
+        if np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=-1).max() <= max_edge:
+            break
+        a, b, c = m.faces[:, 0], m.faces[:, 1], m.faces[:, 2]
+        n_v, n_f = len(m.vertices), len(m.faces)
+        mids = [(a, b), (b, c), (c, a)]
+        verts = [m.vertices] + [(m.vertices[i] + m.vertices[j]) / 2 for i, j in mids]
+        norms = [m.normals] + [m.normals[i] + m.normals[j] for i, j in mids]
+        uvs = [m.uvs] + [(m.uvs[i] + m.uvs[j]) / 2 for i, j in mids]
+        ab, bc, ca = (n_v + k * n_f + np.arange(n_f) for k in range(3))
+        faces = np.concatenate([np.stack(f, 1) for f in
+                                ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
+        normals = np.concatenate(norms)
+        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+        m = TriMesh(np.concatenate(verts), normals, np.concatenate(uvs), faces)
+    return m
+
+
+def warped(mesh: TriMesh, fn, eps: float = 1e-6) -> TriMesh:
+    """The mesh under a smooth, orientation-keeping map fn: (N, 3) -> (N, 3). Normals follow
+    the map's inverse-transpose Jacobian (central differences), so sharp edges stay sharp."""
+    v = mesh.vertices
+    jac = np.stack([(fn(v + eps * e) - fn(v - eps * e)) / (2 * eps) for e in np.eye(3)], axis=-1)
+    if (np.linalg.det(jac) <= 0).any():
+        raise ValueError("warp folds the mesh (Jacobian determinant <= 0)")
+    n = np.linalg.solve(np.transpose(jac, (0, 2, 1)), mesh.normals[..., None])[..., 0]
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    return TriMesh(fn(v), n, mesh.uvs.copy(), mesh.faces.copy())
+
+
 def write_obj(path: Path, mesh: TriMesh, material: str, kd: tuple[float, float, float],
               texture: str | None = None) -> None:
     """Writes PATH.obj and PATH.mtl (same stem) atomically; `texture` is a PNG file name

@@ -1,14 +1,16 @@
 """Procedural object classes for training the CP-CVV matcher (FSS-1000 cannot be had offline).
 
 A class is ONE object identity: a shape family (box, cylinder, cone, sphere, torus, capsule,
-lathe bottle, prism, L/T/cross, tool = handle + head, mug, dumbbell, multi-part assembly) with
-its own proportions, part count, colours and textures. Only the view changes between a class's
-images (pose, distance, lighting, background: see render.py), so two images of one class show
-the same object, as FSS-1000's do.
+lathe bottle, prism, L/T/cross, tool = handle + head, mug, dumbbell, multi-part assembly and,
+from version 3, organic blob) with its own proportions, part count, colours and textures; from
+version 3 a share of the classes of every family is also bent, tapered or twisted. Only the
+view changes between a class's images (pose, distance, lighting, background: see render.py),
+so two images of one class show the same object, as FSS-1000's do.
 
 Each class is written as an SDFormat model (one link, one OBJ + MTL (+ PNG texture) per part)
 under ROOT/_models/<class>/, then rendered like any other model folder. Everything derives
-from (GENERATOR_VERSION, seed, class index); bump the version whenever output changes.
+from (generator version, seed, class index); add a version whenever output changes, and keep
+the older ones: shipped weights name the version their data came from.
 """
 
 from __future__ import annotations
@@ -25,7 +27,12 @@ from graspdiagram.data import meshes as M
 from graspdiagram.atomic import write_bytes, write_text
 from graspdiagram.data.meshes import TriMesh
 
-GENERATOR_VERSION = 2  # 2: box faces on the y axis were wound inward in 1
+# 2: box faces on the y axis were wound inward in 1. The default: the shipped weights' data.
+# 3: adds the blob family and smooth warps (bend, taper, twist) of WARP_SHARE of all classes.
+#    Weights trained on it measured no better (models/cpcvv/README.md), so it is an option.
+GENERATOR_VERSIONS = (2, 3)
+GENERATOR_VERSION = 2
+WARP_SHARE = 0.35
 TEXTURE_PX = 128
 
 
@@ -50,6 +57,7 @@ class ClassSpec:
     index: int
     parts: list[Part]
     params: dict = field(default_factory=dict)  # family parameters, for the manifest
+    version: int = GENERATOR_VERSION  # of the generator that made it
 
 
 # ----------------------------------------------------------------------------- colours
@@ -360,6 +368,54 @@ def fam_assembly(rng):
     return parts, {"parts": n}
 
 
+def fam_blob(rng):
+    """Organic closed shapes (stones, fruit, soap, toys): a sphere with a few smooth random
+    bumps of low spatial frequency, stretched along its axes."""
+    s = _size(rng) / 2
+    modes = int(rng.integers(2, 7))
+    w = rng.normal(size=(modes, 3))
+    w *= (rng.uniform(1.0, 3.5, modes) / np.linalg.norm(w, axis=1))[:, None]
+    amp, phase = rng.uniform(0.04, 0.25, modes), rng.uniform(0, 2 * np.pi, modes)
+
+    def radius(d):
+        return np.maximum(1.0 + np.cos(d @ w.T + phase) @ amp, 0.35)
+
+    half = s * rng.uniform(0.3, 1.0, 3)
+    half[rng.integers(3)] = s
+    mesh = M.star_surface(radius).scaled(half / (1.0 + amp.sum()))
+    return [(mesh, random_material(rng))], {"modes": modes, "half": half.tolist()}
+
+
+def random_warp(rng, lo: np.ndarray, hi: np.ndarray):
+    """A smooth warp of an object with bounds (lo, hi) along its longest axis: one or more of
+    taper, twist and bend; returns (map (N, 3) -> (N, 3), params)."""
+    centre, ext = (lo + hi) / 2, hi - lo
+    order = np.argsort(ext)  # the longest axis last: the warp's axis
+    basis, length = np.eye(3)[:, order], float(ext[order[-1]])
+    kinds = [k for k in ("taper", "twist", "bend") if rng.random() < 0.5] or [str(rng.choice(["taper", "twist", "bend"]))]
+    taper = rng.uniform(-1.2, 1.2) if "taper" in kinds else 0.0
+    twist = rng.uniform(-np.pi, np.pi) if "twist" in kinds else 0.0
+    # After taper and twist no point is further than `reach` from the axis; a bend radius
+    # beyond it keeps the inner side from folding over (Jacobian determinant (R - x) / R > 0).
+    reach = float(np.linalg.norm(ext[order[:2]] / 2)) * (1 + abs(taper) / 2)
+    radius = max(length / rng.uniform(0.4, 1.6), 1.25 * reach) if "bend" in kinds else 0.0
+
+    def fn(p):
+        q = (p - centre) @ basis
+        t = q[:, 2] / length  # -0.5 .. 0.5 along the axis
+        q = q.copy()
+        q[:, :2] *= (1.0 + taper * t)[:, None]
+        c, s = np.cos(twist * t), np.sin(twist * t)
+        q[:, 0], q[:, 1] = c * q[:, 0] - s * q[:, 1], s * q[:, 0] + c * q[:, 1]
+        if radius:
+            ang = q[:, 2] / radius
+            r = radius - q[:, 0]
+            q[:, 0], q[:, 2] = radius - r * np.cos(ang), r * np.sin(ang)
+        return q @ basis.T + centre
+
+    return fn, {"kinds": kinds, "taper": taper, "twist": twist, "bend_radius": radius}
+
+
 FAMILIES: dict[str, FamilyFn] = {
     "box": fam_box,
     "rounded_box": fam_rounded_box,
@@ -376,21 +432,40 @@ FAMILIES: dict[str, FamilyFn] = {
     "mug": fam_mug,
     "dumbbell": fam_dumbbell,
     "assembly": fam_assembly,
+    "blob": fam_blob,
 }
 
 
-def make_class(index: int, seed: int) -> ClassSpec:
-    """Class `index` of the generator seeded with `seed` (independent of how many are made)."""
-    rng = np.random.default_rng([GENERATOR_VERSION, seed, index])
-    names = sorted(FAMILIES)
+def families(version: int = GENERATOR_VERSION) -> dict[str, FamilyFn]:
+    """The shape families of a generator version."""
+    if version not in GENERATOR_VERSIONS:
+        raise ValueError(f"unknown generator version {version}; known: {GENERATOR_VERSIONS}")
+    return {k: f for k, f in FAMILIES.items() if version >= 3 or k != "blob"}
+
+
+def _bounds(raw) -> tuple[np.ndarray, np.ndarray]:
+    return (np.min([m.bounds()[0] for m, _ in raw], axis=0),
+            np.max([m.bounds()[1] for m, _ in raw], axis=0))
+
+
+def make_class(index: int, seed: int, version: int = GENERATOR_VERSION) -> ClassSpec:
+    """Class `index` of generator `version` seeded with `seed` (independent of how many are made)."""
+    fams = families(version)
+    rng = np.random.default_rng([version, seed, index])
+    names = sorted(fams)
     family = names[int(rng.integers(len(names)))]
-    raw, params = FAMILIES[family](rng)
+    raw, params = fams[family](rng)
+    if version >= 3 and rng.random() < WARP_SHARE:
+        lo, hi = _bounds(raw)
+        fn, params["warp"] = random_warp(rng, lo, hi)
+        # Fine enough that flat faces bend: about 12 edges along the warp axis.
+        step = float(np.max(hi - lo)) / 12
+        raw = [(M.warped(M.subdivided(m, step), fn), mat) for m, mat in raw]
     # Centre the object on its bounding-box middle.
-    lo = np.min([m.bounds()[0] for m, _ in raw], axis=0)
-    hi = np.max([m.bounds()[1] for m, _ in raw], axis=0)
+    lo, hi = _bounds(raw)
     centre = (lo + hi) / 2
     parts = [Part(f"part{i}", m.transformed(np.eye(3), -centre), mat) for i, (m, mat) in enumerate(raw)]
-    return ClassSpec(f"s{index:04d}_{family}", family, index, parts, params)
+    return ClassSpec(f"s{index:04d}_{family}", family, index, parts, params, version)
 
 
 def write_class_model(spec: ClassSpec, folder: Path) -> Path:
@@ -424,30 +499,60 @@ def write_class_model(spec: ClassSpec, folder: Path) -> Path:
     write_text(path, sdf)
     meta = {"family": spec.family, "index": spec.index, "params": spec.params,
             "materials": [asdict(p.material) for p in spec.parts],
-            "generator_version": GENERATOR_VERSION}
+            "generator_version": spec.version}
     write_text(folder / "class.json", json.dumps(meta, indent=1, default=float))
     return path
 
 
 def synthesize_dataset(out_root: Path, classes: int, images: int, seed: int,
-                       render_config=None, progress: bool = True, command: str = ""):
+                       render_config=None, progress: bool = True, command: str = "",
+                       version: int = GENERATOR_VERSION):
     """Writes `classes` procedural classes (models under out_root/_models) and renders
     `images` views of each into out_root in the FSS-1000 layout. Re-running resumes."""
     from graspdiagram.data.render import ModelSource, RenderConfig, render_models
 
     out_root = Path(out_root)
+    _check_resumable(out_root, seed, version)
     models_root = out_root / "_models"
     models_root.mkdir(parents=True, exist_ok=True)
     cfg = render_config or RenderConfig()
     cfg = type(cfg)(**{**asdict(cfg), "images_per_model": images, "seed": seed})
     sources = []
     for i in range(classes):
-        spec = make_class(i, seed)
+        spec = make_class(i, seed, version)
         folder = models_root / spec.name
         sdf = folder / f"{spec.name}.sdf"
         if not sdf.is_file():
             sdf = write_class_model(spec, folder)
         sources.append(ModelSource(spec.name, sdf))
-    extra = {"generator": "graspdiagram.data.synth_classes", "generator_version": GENERATOR_VERSION,
+    extra = {"generator": "graspdiagram.data.synth_classes", "generator_version": version,
              "generator_seed": seed, "classes_requested": classes, "command": command}
     return render_models(sources, models_root, out_root, cfg, progress, manifest_extra=extra)
+
+
+def _check_resumable(out_root: Path, seed: int, version: int) -> None:
+    """Resuming into a folder made by another generator version or seed would mix two
+    datasets: refuse, before anything is written."""
+    from graspdiagram.errors import GraspDiagramError
+
+    manifest = out_root / "render_manifest.json"
+    first = next(iter(sorted((out_root / "_models").glob("*/class.json"))), None)
+    try:
+        if manifest.is_file():
+            m = json.loads(manifest.read_text())
+            if m.get("generator") != "graspdiagram.data.synth_classes":
+                raise GraspDiagramError(f"{out_root} holds rendered model files, not generated classes",
+                                        "give a new --out folder")
+            found = (m.get("generator_version"), m.get("generator_seed"))
+        elif first is not None:  # an interrupted run: no manifest yet
+            found = (json.loads(first.read_text()).get("generator_version"), seed)
+        else:
+            return
+    except (OSError, ValueError) as err:
+        raise GraspDiagramError(f"cannot read what made {out_root} ({err})",
+                                "give a new --out folder, or delete the broken one") from None
+    if found != (version, seed):
+        raise GraspDiagramError(
+            f"{out_root} holds generator version {found[0]} seed {found[1]}, "
+            f"not version {version} seed {seed}",
+            "give a new --out folder, or the --generator-version and --seed it was made with")
