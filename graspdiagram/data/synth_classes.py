@@ -536,7 +536,6 @@ def _check_resumable(out_root: Path, seed: int, version: int) -> None:
     from graspdiagram.errors import GraspDiagramError
 
     manifest = out_root / "render_manifest.json"
-    first = next(iter(sorted((out_root / "_models").glob("*/class.json"))), None)
     try:
         if manifest.is_file():
             m = json.loads(manifest.read_text())
@@ -544,10 +543,11 @@ def _check_resumable(out_root: Path, seed: int, version: int) -> None:
                 raise GraspDiagramError(f"{out_root} holds rendered model files, not generated classes",
                                         "give a new --out folder")
             found = (m.get("generator_version"), m.get("generator_seed"))
-        elif first is not None:  # an interrupted run: no manifest yet
-            found = (json.loads(first.read_text()).get("generator_version"), seed)
-        else:
-            return
+        else:  # an interrupted run (no manifest yet): any class written so far tells
+            meta = next((out_root / "_models").glob("*/class.json"), None)
+            if meta is None:
+                return
+            found = (json.loads(meta.read_text()).get("generator_version"), seed)
     except (OSError, ValueError) as err:
         raise GraspDiagramError(f"cannot read what made {out_root} ({err})",
                                 "give a new --out folder, or delete the broken one") from None
