@@ -225,31 +225,20 @@ def _freeze(module):
     return module
 
 
-# (conv, batch norm) attribute pairs of an EfficientNet MBConv block, in data-flow order.
-_MBCONV_CONV_BN = (("_expand_conv", "_bn0"), ("_depthwise_conv", "_bn1"), ("_project_conv", "_bn2"))
-
-
 def _fold_frozen_batch_norms(net, freeze: int) -> None:
     """Folds the batch norms of the package net's frozen part (stem, the first `freeze` blocks
     and, for freeze 17, the head conv) into the convolutions before them: the same function up
     to float rounding, about a sixth less trunk time on CPU. The tails' stay: they are trained."""
     import torch
-    from torch.nn.utils.fusion import fuse_conv_bn_weights
 
-    def fold(owner, conv_name, bn_name):
-        conv, bn = getattr(owner, conv_name), getattr(owner, bn_name)
-        conv.weight, conv.bias = fuse_conv_bn_weights(conv.weight, conv.bias, bn.running_mean,
-                                                      bn.running_var, bn.eps, bn.weight, bn.bias)
-        setattr(owner, bn_name, torch.nn.Identity())
+    from graspdiagram.learning.cpcvv.bn_folding import fold_mbconv, fold_pair
 
     frozen = list(net._blocks[:freeze])
-    fold(net, "_conv_stem", "_bn0")
+    fold_pair(net, "_conv_stem", "_bn0")
     for block in frozen:
-        for conv_name, bn_name in _MBCONV_CONV_BN:
-            if hasattr(block, conv_name):  # blocks without expansion have no _expand_conv
-                fold(block, conv_name, bn_name)
+        fold_mbconv(block)
     if freeze > len(net._blocks):
-        fold(net, "_conv_head", "_bn1")
+        fold_pair(net, "_conv_head", "_bn1")
     left = [m for b in frozen for m in b.modules() if isinstance(m, torch.nn.BatchNorm2d)]
     if left:  # a changed package layout: better to fail than to run a half-folded trunk
         raise RuntimeError(f"{len(left)} batch norms left unfolded in the frozen trunk")
