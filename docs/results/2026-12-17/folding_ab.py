@@ -11,24 +11,13 @@ import time
 
 import numpy as np
 import torch
-from safetensors.torch import load_file
 
-from graspdiagram.learning.cpcvv.backbones import build_backbone
 from graspdiagram.learning.cpcvv.bn_folding import fold_batch_norms
-from graspdiagram.learning.cpcvv.siamese import SiameseNet
-from graspdiagram.learning.cpcvv.weights import WEIGHTS_FILE, card_colour, default_weights_dir, read_card
+from graspdiagram.learning.cpcvv.weights import load_nets
 
 torch.set_num_threads(2)
-folder = sys.argv[1] if len(sys.argv) > 1 else default_weights_dir()
-card = read_card(folder)
+bb, saved, card = load_nets(sys.argv[1] if len(sys.argv) > 1 else None)
 cfg = card["network"]
-bb = build_backbone(cfg["backbone"], None, cfg["freeze"], card_colour(cfg), cfg.get("projection", 0))
-tensors = load_file(f"{folder}/{WEIGHTS_FILE}")
-saved = []
-for i in range(card["k"]):
-    net = SiameseNet(bb.make_tail(), bb.feature_dim)
-    net.load_state_dict({k[len(f"net{i}."):]: v.float() for k, v in tensors.items() if k.startswith(f"net{i}.")})
-    saved.append(net.eval())
 folded = [fold_batch_norms(copy.deepcopy(n)) for n in saved]
 size = cfg["input_size"]
 g = torch.Generator().manual_seed(0)

@@ -74,11 +74,21 @@ def card_colour(net_cfg: dict) -> str:
 
 def load_ensemble(folder: Path | None = None, backbone_weights: str | None = None, device: str = "cpu"):
     """(CPCVVEnsemble in eval mode, card) from a trained folder (default: shipped models/cpcvv)."""
+    from graspdiagram.learning.cpcvv.siamese import CPCVVEnsemble
+
+    backbone, nets, card = load_nets(folder, backbone_weights)
+    ens = CPCVVEnsemble(backbone.trunk, nets).to(device)
+    ens.eval()
+    return ens, card
+
+
+def load_nets(folder: Path | None = None, backbone_weights: str | None = None):
+    """(Backbone, the k SiameseNets as saved, card) from a trained folder."""
     from safetensors import SafetensorError
     from safetensors.torch import load_file
 
     from graspdiagram.learning.cpcvv.backbones import build_backbone
-    from graspdiagram.learning.cpcvv.siamese import CPCVVEnsemble, SiameseNet
+    from graspdiagram.learning.cpcvv.siamese import SiameseNet
 
     folder = Path(folder) if folder else default_weights_dir()
     card = read_card(folder)
@@ -111,7 +121,5 @@ def load_ensemble(folder: Path | None = None, backbone_weights: str | None = Non
         except RuntimeError as err:
             raise ModelFileError(f"{path} does not fit the card's network ({str(err)[:200]})",
                                  "retrain, or restore the matching card.json") from None
-        nets.append(net)
-    ens = CPCVVEnsemble(bb.trunk, nets).to(device)
-    ens.eval()
-    return ens, card
+        nets.append(net.eval())
+    return bb, nets, card
