@@ -3,6 +3,8 @@
 import json
 
 import pytest
+import torch
+from safetensors.torch import load_file
 
 from graspdiagram.cli import main
 from graspdiagram.learning.cpcvv.weights import CARD_FILE, WEIGHTS_FILE, read_card
@@ -15,7 +17,7 @@ def trained(tmp_path_factory):
     assert main(["data", "synth", "--out", str(data), "--classes", "24", "--images", "6",
                  "--seed", "31", "--size", "96"]) == 0
     assert main(["train", "cpcvv", "--data", str(data), "--k", "3", "--out", str(out), "--quick",
-                 "--test-fraction", "0.25", "--seed", "2"]) == 0
+                 "--test-fraction", "0.25", "--seed", "2", "--half"]) == 0
     return data, out
 
 
@@ -28,6 +30,9 @@ def test_training_writes_weights_card_and_curves(trained):
     trained_on = {c for s in card["split"]["slots"] for c in s}
     assert not trained_on & set(card["split"]["test_classes"])
     assert "train cpcvv" in card["command"] and card["data"]["generator_seed"] == 31
+    assert "--half" in card["command"] and card["train_config"]["save_half"]
+    stored = load_file(str(out / WEIGHTS_FILE))
+    assert {t.dtype for t in stored.values() if t.is_floating_point()} == {torch.float16}
     for v in card["validation"]:  # best checkpoint chosen by validation loss
         h = card["history"][v["net"]]
         assert v["val_loss"] == min(h["val_loss"])

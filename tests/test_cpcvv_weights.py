@@ -58,6 +58,25 @@ def test_round_trip_gives_identical_outputs(tmp_path, head_only_backbone):
     assert card["k"] == 2
 
 
+def test_half_storage_halves_the_file_and_loads_as_float32_close_to_the_nets(tmp_path, head_only_backbone):
+    bb = head_only_backbone
+    torch.manual_seed(0)
+    nets = [SiameseNet(bb.make_tail(), bb.feature_dim).eval() for _ in range(2)]
+    save_ensemble(tmp_path / "full", nets, _card(bb))
+    save_ensemble(tmp_path / "half", nets, _card(bb), half=True)
+    full_size = (tmp_path / "full" / WEIGHTS_FILE).stat().st_size
+    assert (tmp_path / "half" / WEIGHTS_FILE).stat().st_size < 0.55 * full_size
+    loaded, _ = load_ensemble(tmp_path / "half")
+    assert all(p.dtype == torch.float32 for p in loaded.parameters())
+    x = torch.randint(0, 255, (3, 3, 64, 64), dtype=torch.uint8)
+    ref = CPCVVEnsemble(bb.trunk, nets)
+    e_ref, e_half = ref.embeddings(x), loaded.embeddings(x)
+    torch.testing.assert_close(e_half, e_ref, atol=2e-3, rtol=2e-2)
+    p_ref, p_half = ref.prob_matrix(e_ref, e_ref), loaded.prob_matrix(e_half, e_half)
+    assert (p_half - p_ref).abs().max() < 0.01
+    assert not torch.equal(p_half, p_ref)  # it really was rounded
+
+
 @pytest.mark.parametrize("colour", ["hsv_hard", "none", "legacy"])
 def test_card_names_the_colour_descriptor_the_nets_were_trained_with(tmp_path, colour):
     """Cards name the colour descriptor and loading rebuilds it; cards from before the field

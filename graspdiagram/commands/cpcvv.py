@@ -69,6 +69,8 @@ def register(sub, bench_sub) -> None:
                    help="colour descriptor beside the CNN features: hs_soft (default, the shipped "
                         "weights': soft hue x saturation bins, greys by value), hsv_hard (hard HSV "
                         "bins, the weights before) or none")
+    p.add_argument("--half", action="store_true",
+                   help="store the weights as float16 (half the file; they load as float32)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--split-seed", type=int, default=0, help="seed of the train/test class split")
     p.add_argument("--test-fraction", type=float, default=0.1, help="share of classes held out for testing")
@@ -164,6 +166,7 @@ def _train_cpcvv(args) -> int:
     cfg.freeze = args.freeze
     cfg.pairing = args.pairing
     cfg.colour = args.colour
+    cfg.save_half = args.half
     if args.epochs is not None:
         cfg.epochs = args.epochs
     card = train_cpcvv(args.data, args.out, cfg, command=_train_command(args))
@@ -211,6 +214,8 @@ def _train_command(args) -> str:
         parts.append(f"--epochs {args.epochs}")
     parts.append(f"--pairing {args.pairing}")
     parts.append(f"--colour {args.colour}")
+    if args.half:
+        parts.append("--half")
     if args.quick:
         parts.append("--quick")
     return " ".join(parts)
