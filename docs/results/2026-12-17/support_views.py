@@ -2,7 +2,9 @@
 stored object's cached features are the mean over its image, the image turned by 180 degrees
 and the two mirror images (the ambiguities the inertia-axis alignment leaves)? It would cost
 nothing at match time (still one cached vector per object). Also: the max of P(same) over
-the four support views (four times the head pairs at match time).
+the four support views (four times the head pairs at match time), and for comparison the
+query-side test-time augmentation, the mean of P(same) over the candidate's four views against
+the plain support (four times the candidate embeddings, the dearest part of a match).
 
 The candidates stay as the matcher sees them; the rounds are those of `graspdiagram bench
 cpcvv` (seed 0, 3 rounds, 15 ways, the weights' training classes left out).
@@ -43,19 +45,26 @@ def main(data: Path, out: Path, weights: Path | None) -> None:
         e = torch.stack([emb[n] for n in names]).mean(0)
         return torch.cat([torch.nn.functional.normalize(e[..., :cnn_dim], dim=-1), e[..., cnn_dim:]], dim=-1)
 
-    supports = {"baseline": [emb["id"]], "mean_id_rot180": [mean_of(["id", "rot180"])],
-                "mean_id_vflip": [mean_of(["id", "vflip"])], "mean_all4": [mean_of(list(views))],
-                "max_all4": [emb[n] for n in views]}
+    # name: (the candidate's views, whose P(same) are averaged; the stored object's views, whose
+    # P(same) the max is taken of)
+    plain = [emb["id"]]
+    variants = {"baseline": (plain, plain),
+                "mean_id_rot180": (plain, [mean_of(["id", "rot180"])]),
+                "mean_id_vflip": (plain, [mean_of(["id", "vflip"])]),
+                "mean_all4": (plain, [mean_of(list(views))]),
+                "max_all4": (plain, [emb[n] for n in views]),
+                "query_mean_p_all4": ([emb[n] for n in views], plain)}
     rng = np.random.default_rng(0)
     rounds = [oneshot.make_round(labels, WAYS, rng) for _ in range(ROUNDS)]
     result = {"data": str(data), "weights": str(weights or "models/cpcvv (shipped)"),
               "classes": len(classes), "images": int(len(labels)), "ways": WAYS, "rounds": ROUNDS}
-    for name, support_views in supports.items():
+    for name, (query_views, support_views) in variants.items():
         per_round = []
         for rnd in rounds:
             q = torch.from_numpy(np.repeat(rnd.queries, WAYS))
             s = torch.from_numpy(rnd.support[rnd.episode_classes.ravel()])
-            p = torch.stack([ens.pair_probs(emb["id"][:, q], sv[:, s]) for sv in support_views]).amax(0)
+            p = torch.stack([torch.stack([ens.pair_probs(qv[:, q], sv[:, s]) for sv in support_views]).amax(0)
+                             for qv in query_views]).mean(0)
             p_ep = p.numpy().reshape(ens.k, len(rnd.queries), WAYS)
             per_round.append({**oneshot.accuracies(p_ep, rnd.true_column),
                               **oneshot.pair_metrics(p_ep, rnd.true_column)})
