@@ -39,12 +39,13 @@ def run_bench(data_root: Path, weights_dir: Path | None, cfg: BenchConfig, progr
     from graspdiagram.data.fss import scan_fss
     from graspdiagram.learning.cpcvv import oneshot
     from graspdiagram.learning.cpcvv.match import CPCVVMatcher
+    from graspdiagram.learning.cpcvv.weights import trained_classes
 
     torch.set_num_threads(cfg.threads)
     matcher = CPCVVMatcher.from_weights(weights_dir, threads=cfg.threads)
     card = matcher.card
     classes = scan_fss(data_root)
-    trained = {c for slot in card["split"]["slots"] for c in slot}
+    trained = trained_classes(card)
     excluded = [c.name for c in classes if c.name in trained]
     if excluded and not cfg.include_training_classes:
         classes = [c for c in classes if c.name not in trained]

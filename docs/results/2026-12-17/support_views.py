@@ -12,7 +12,6 @@ cpcvv` (seed 0, 3 rounds, 15 ways, the weights' training classes left out).
     PYTHONPATH=. python docs/results/2026-12-17/support_views.py DATA OUT.json [WEIGHTS]
 """
 
-import json
 import sys
 from pathlib import Path
 
@@ -20,10 +19,12 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from graspdiagram.atomic import write_json
 from graspdiagram.bench.cpcvv import load_net_inputs
 from graspdiagram.data.fss import scan_fss
 from graspdiagram.learning.cpcvv import oneshot
 from graspdiagram.learning.cpcvv.match import CPCVVMatcher
+from graspdiagram.learning.cpcvv.weights import trained_classes
 
 WAYS, ROUNDS = 15, 3
 KEYS = ("accuracy_single", "accuracy_soft", "accuracy_hard", "true_match_accepted", "wrong_match_accepted")
@@ -33,7 +34,7 @@ def main(data: Path, out: Path, weights: Path | None) -> None:
     torch.set_num_threads(2)
     matcher = CPCVVMatcher.from_weights(weights)
     ens = matcher.ensemble
-    trained = {c for slot in matcher.card["split"]["slots"] for c in slot}
+    trained = trained_classes(matcher.card)
     classes = [c for c in scan_fss(data) if c.name not in trained]
     x, labels = load_net_inputs(classes, matcher.input_size)  # (N, 3, S, S), canonical pose
     views = {"id": x, "rot180": x.flip(2, 3), "vflip": x.flip(2), "hflip": x.flip(3)}
@@ -71,7 +72,7 @@ def main(data: Path, out: Path, weights: Path | None) -> None:
         result[name] = {k: float(np.mean([r[k] for r in per_round])) for k in KEYS}
         result[name]["accuracy_soft_per_round"] = [r["accuracy_soft"] for r in per_round]
         print(name, {k: round(v, 4) for k, v in result[name].items() if k in KEYS})
-    out.write_text(json.dumps(result, indent=1))
+    write_json(out, result, indent=1)
 
 
 if __name__ == "__main__":

@@ -72,6 +72,11 @@ def card_colour(net_cfg: dict) -> str:
     return "hsv_hard" if net_cfg.get("colour_histogram") else "none"
 
 
+def trained_classes(card: dict) -> set[str]:
+    """Every class the card's nets were trained or validated on (the union of its k slots)."""
+    return {c for slot in card["split"]["slots"] for c in slot}
+
+
 def load_ensemble(folder: Path | None = None, backbone_weights: str | None = None, device: str = "cpu"):
     """(CPCVVEnsemble in eval mode, card) from a trained folder (default: shipped models/cpcvv)."""
     from graspdiagram.learning.cpcvv.siamese import CPCVVEnsemble
