@@ -6,5 +6,19 @@ objects:
   - name: duck_toy
 placement:
   seed: 3
-camera:
-  fps: 10
+cameras:
+  wrist:
+    fps: 10
+  # A fixed camera above the table, looking down (X_PB in the world); its images are the
+  # station's overhead_color_image / overhead_depth_image ports.
+  overhead:
+    width: 320
+    height: 240
+    focal: !FovDegrees {y: 60}
+    depth: true
+    fps: 5
+    renderer_name: vtk
+    renderer_class: RenderEngineVtk
+    X_PB:
+      translation: [0.45, 0.0, 0.9]
+      rotation: !Rpy {deg: [180, 0, 90]}

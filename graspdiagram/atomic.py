@@ -49,7 +49,12 @@ def write_text(path: str | Path, text: str) -> Path:
 
 def write_json(path: str | Path, payload, indent: int = 2) -> Path:
     """JSON with numpy scalars and arrays turned into plain numbers and lists."""
-    return write_text(path, json.dumps(payload, indent=indent, default=_jsonable) + "\n")
+    return write_text(path, json_text(payload, indent))
+
+
+def json_text(payload, indent: int = 2) -> str:
+    """The text write_json writes (numpy values as plain numbers and lists), newline-terminated."""
+    return json.dumps(payload, indent=indent, default=_jsonable) + "\n"
 
 
 def _jsonable(value):

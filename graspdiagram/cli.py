@@ -1,7 +1,10 @@
 """The `graspdiagram` command: one sub-command per job, each defined beside the code it runs.
 
 Each module in COMMAND_MODULES exposes `register(sub, bench_sub)`, which adds its sub-commands
-(and its `bench WHAT` entries) and sets `func` on each. User errors (GraspDiagramError) print the problem and the fix and exit 2.
+(and its `bench WHAT` entries) and sets `func` on each. The options they share (`--json PATH`,
+`-` for stdout; `--store PATH`; `--arm`; a bench's `--set`) and the checks on values come from
+graspdiagram.commands.options. User errors (GraspDiagramError) print the problem and the fix
+and exit 2.
 """
 
 from __future__ import annotations

@@ -1,21 +1,38 @@
-"""Typed scenarios: which arm, which objects where, the camera, time steps (YAML on dataclasses).
+"""Typed scenarios: which arm, which objects where, the table, and Drake's own configs.
 
-Loaded with pydrake's yaml_load_typed, as in Drake's hardware_sim example; every field has a
+A Scenario holds Drake's config structs as they are, as Drake's hardware_sim example does:
+`plant_config` (MultibodyPlantConfig), `simulator_config` (SimulatorConfig), `cameras`
+(CameraConfig by name; "wrist" is the arm's wrist camera, its X_PB relative to the arm's camera
+mount frame) and `visualization` (VisualizationConfig). graspdiagram's own dataclasses hold only
+what Drake has no struct for: the arm, the objects and their placement, the table, the control
+period and the initial joint positions. Loaded with pydrake's yaml_load_typed; every field has a
 default, so a scenario file names only what it changes. See diagrams/*.yaml.
+
+Which arm and object names exist is checked where the station is built (graspdiagram.station).
 """
 
 
+import collections.abc
+import copy
 import dataclasses
-import math
 import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.yaml import yaml_load, yaml_load_typed
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.analysis import SimulatorConfig
+from pydrake.systems.sensors import CameraConfig
+from pydrake.visualization import VisualizationConfig
 
-from graspdiagram.errors import GraspDiagramError, ScenarioError
-from graspdiagram.station.scene import TableConfig
+from graspdiagram.errors import ScenarioError
+
+WRIST_CAMERA = "wrist"  # the cameras entry whose images are the station's image ports
+RENDERER_NAME = "vtk"
+RENDERER_CLASS = "RenderEngineVtk"  # the one renderer that runs headless here
 
 
 @dataclass
@@ -25,9 +42,7 @@ class Pose:
     xyz: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
-    def to_rigid_transform(self):
-        from pydrake.math import RigidTransform, RollPitchYaw
-
+    def to_rigid_transform(self) -> RigidTransform:
         return RigidTransform(RollPitchYaw(np.radians(self.rpy_deg)), np.asarray(self.xyz, float))
 
 
@@ -56,15 +71,52 @@ class RandomPlacement:
 
 
 @dataclass
-class WristCamera:
-    enabled: bool = True
-    width: int = 640
-    height: int = 480
-    fov_y_deg: float = 42.0
-    fps: float = 10.0
-    z_near: float = 0.07
-    z_far: float = 2.0
-    label: bool = False  # also render the label image (simulation only; costs time)
+class TableConfig:
+    """A box table whose top is the plane z = 0."""
+
+    size: list[float] = field(default_factory=lambda: [1.4, 1.2, 0.05])
+    center_xy: list[float] = field(default_factory=lambda: [0.4, 0.0])
+    rgba: list[float] = field(default_factory=lambda: [0.62, 0.55, 0.47, 1.0])
+    friction: float = 0.8
+
+
+def default_plant_config() -> MultibodyPlantConfig:
+    return MultibodyPlantConfig(
+        time_step=0.002,
+        contact_model="hydroelastic_with_fallback",
+        discrete_contact_approximation="lagged",
+    )
+
+
+def default_wrist_camera() -> CameraConfig:
+    """A RealSense D435-like colour + depth camera at the arm's camera mount frame."""
+    return CameraConfig(
+        name=WRIST_CAMERA,
+        width=640,
+        height=480,
+        focal=CameraConfig.FovDegrees(y=42.0),
+        fps=10.0,
+        clipping_near=0.01,
+        z_near=0.07,
+        z_far=2.0,
+        renderer_name=RENDERER_NAME,
+        renderer_class=RENDERER_CLASS,
+        rgb=True,
+        depth=True,
+        label=False,  # True also renders the label image (simulation only; costs time)
+    )
+
+
+def default_visualization() -> VisualizationConfig:
+    """Meshcat shows the illustration geometry at 20 Hz; proximity, contacts and inertia are
+    off (each costs time in a real-time run; turn them on in the scenario)."""
+    return VisualizationConfig(
+        publish_period=0.05,
+        publish_proximity=False,
+        publish_contacts=False,
+        publish_inertia=False,
+        enable_meshcat_creation=False,
+    )
 
 
 @dataclass
@@ -73,29 +125,64 @@ class Scenario:
     objects: list[ObjectPlacement] = field(default_factory=list)
     placement: RandomPlacement = field(default_factory=RandomPlacement)
     table: TableConfig = field(default_factory=TableConfig)
-    camera: WristCamera = field(default_factory=WristCamera)
-    time_step: float = 0.002  # s, the plant's discrete step
+    plant_config: MultibodyPlantConfig = field(default_factory=default_plant_config)
+    simulator_config: SimulatorConfig = field(default_factory=SimulatorConfig)
+    cameras: dict[str, CameraConfig] = field(default_factory=lambda: {WRIST_CAMERA: default_wrist_camera()})
+    visualization: VisualizationConfig = field(default_factory=default_visualization)
     control_period: float = 0.01  # s, differential IK and Cartesian command rate
     initial_q: list[float] = field(default_factory=list)  # arm joints; empty: the home pose
-    contact_model: str = "hydroelastic_with_fallback"
-    visualization_period: float = 0.05  # s between meshcat updates
+
+    @property
+    def wrist_camera(self) -> CameraConfig | None:
+        """The wrist camera's config (None: the station's image ports give blank images)."""
+        return self.cameras.get(WRIST_CAMERA)
+
+
+def without_cameras(scenario: Scenario) -> Scenario:
+    """The same scenario with no camera rendering (image ports stay, blank)."""
+    return dataclasses.replace(scenario, cameras={})
+
+
+def camera_named(scenario: Scenario, name: str) -> CameraConfig:
+    """A copy of the scenario's camera `name` whose config name is its key."""
+    config = copy.copy(scenario.cameras[name])
+    config.name = name
+    return config
+
+
+# -- checking parsed YAML against the schema, naming the field ------------------------------
+
+_TYPE_NAMES = {float: "a number", int: "an integer", str: "a string", bool: "true or false"}
 
 
 def _type_name(tp) -> str:
-    return {float: "a number", int: "an integer", str: "a string", bool: "true or false"}.get(tp, getattr(tp, "__name__", str(tp)))
+    return _TYPE_NAMES.get(tp, getattr(tp, "__name__", str(tp)))
+
+
+def schema_fields(cls) -> dict[str, typing.Any] | None:
+    """Field name -> type of a dataclass or of a Drake config struct (its __fields__)."""
+    if dataclasses.is_dataclass(cls):
+        return typing.get_type_hints(cls)
+    fields = getattr(cls, "__fields__", None)
+    if isinstance(fields, (tuple, list)) and all(hasattr(f, "name") and hasattr(f, "type") for f in fields):
+        return {f.name: f.type for f in fields}
+    return None
 
 
 def check_fields(data, cls, path: str = "") -> None:
-    """Walks parsed YAML against a dataclass schema; raises ScenarioError naming the field.
+    """Walks parsed YAML against a schema (dataclasses and Drake's config structs); raises
+    ScenarioError naming the field.
 
-    pydrake's yaml_load_typed reports type errors without the field's name, so this runs
-    first and says where the problem is and what would be accepted.
+    pydrake's yaml_load_typed reports unknown fields and bad values without the field's path,
+    so this runs first and says where the problem is and what would be accepted.
     """
-    hints = typing.get_type_hints(cls)
+    hints = schema_fields(cls)
     if not isinstance(data, dict):
         raise ScenarioError(f"{path or 'scenario'} must be a mapping of fields, got {data!r}",
                             f"write it as 'field: value' lines; fields: {', '.join(hints)}")
     for key, value in data.items():
+        if key == "_tag":  # a YAML tag such as !FovDegrees, checked by _check_union
+            continue
         where = f"{path}.{key}" if path else str(key)
         if key not in hints:
             raise ScenarioError(
@@ -105,20 +192,55 @@ def check_fields(data, cls, path: str = "") -> None:
         _check_value(value, hints[key], where)
 
 
+def _check_union(value, args, where: str) -> None:
+    if value is None and type(None) in args:
+        return
+    options = [a for a in args if a is not type(None)]
+    if len(options) == 1:
+        _check_value(value, options[0], where)
+        return
+    tag = value.get("_tag") if isinstance(value, dict) else None
+    if tag is not None:
+        named = [a for a in options if getattr(a, "__name__", "") == tag.lstrip("!")]
+        if not named:
+            tags = ", ".join("!" + a.__name__ for a in options if schema_fields(a) is not None)
+            raise ScenarioError(f"field '{where}' has the unknown tag {tag}", f"use one of: {tags}")
+        _check_value(value, named[0], where)
+        return
+    if isinstance(value, dict):  # untagged: YAML's first alternative
+        _check_value(value, options[0], where)
+        return
+    if isinstance(value, list):  # a sequence can only be one of the sequence alternatives
+        options = [a for a in options if a is np.ndarray or typing.get_origin(a) is list] or options
+    else:
+        options = [a for a in options if a in _TYPE_NAMES] or options
+    errors = []
+    for option in options:
+        try:
+            _check_value(value, option, where)
+            return
+        except ScenarioError as err:
+            errors.append(err)
+    raise errors[0]
+
+
 def _check_value(value, tp, where: str) -> None:
     origin, args = typing.get_origin(tp), typing.get_args(tp)
     if origin in (typing.Union, types.UnionType):
-        if value is None and type(None) in args:
-            return
-        tp = next(a for a in args if a is not type(None))
-        origin, args = typing.get_origin(tp), typing.get_args(tp)
-    if dataclasses.is_dataclass(tp):
+        _check_union(value, args, where)
+    elif schema_fields(tp) is not None:
         check_fields(value, tp, where)
-    elif origin is list:
+    elif origin is list or tp is np.ndarray:
         if not isinstance(value, list):
             raise ScenarioError(f"field '{where}' must be a list, got {value!r}", "write it as [a, b, ...] or as '- item' lines")
+        item_type = args[0] if args else float
         for i, item in enumerate(value):
-            _check_value(item, args[0], f"{where}[{i}]")
+            _check_value(item, item_type, f"{where}[{i}]")
+    elif isinstance(origin, type) and issubclass(origin, collections.abc.Mapping):
+        if not isinstance(value, dict):
+            raise ScenarioError(f"field '{where}' must be a mapping, got {value!r}", "write it as 'name: {...}' lines")
+        for key, item in value.items():
+            _check_value(item, args[1], f"{where}.{key}")
     elif tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ScenarioError(f"field '{where}' must be a number, got {value!r}", f"set {where} to a number")
@@ -127,10 +249,10 @@ def _check_value(value, tp, where: str) -> None:
             raise ScenarioError(f"field '{where}' must be {_type_name(tp)}, got {value!r}", f"set {where} to {_type_name(tp)}")
 
 
+# -- loading --------------------------------------------------------------------------------
+
 def load_scenario(path: str | Path | None = None, text: str | None = None) -> Scenario:
     """A Scenario from a YAML file (or text); validated."""
-    from pydrake.common.yaml import yaml_load, yaml_load_typed
-
     source = str(path) if path is not None else "<scenario text>"
     if path is not None:
         path = Path(path)
@@ -159,33 +281,35 @@ def load_scenario(path: str | Path | None = None, text: str | None = None) -> Sc
     return scenario
 
 
-def validate(scenario: Scenario, source: str = "scenario") -> None:
-    """Checks what the types alone cannot: known arm, existing models, sane numbers."""
-    from graspdiagram.station.arms import ARMS
-    from graspdiagram.station.objects import object_model_path
+def scenario_from(path: str | Path | None, arm: str | None = None) -> Scenario:
+    """The scenario in the YAML file `path` (the default Scenario without one), its arm
+    replaced by `arm` where given."""
+    scenario = load_scenario(path) if path is not None else Scenario()
+    return dataclasses.replace(scenario, arm=arm) if arm else scenario
 
-    if scenario.arm not in ARMS:
-        raise ScenarioError(
-            f"{source}: unknown arm '{scenario.arm}' (field 'arm')",
-            f"set arm to one of: {', '.join(sorted(ARMS))}",
-        )
-    for i, obj in enumerate(scenario.objects):
-        if not obj.name:
-            raise ScenarioError(f"{source}: objects[{i}] has no name", "set objects[i].name to a shipped object or a model path")
-        try:
-            object_model_path(obj.name)
-        except GraspDiagramError as err:
-            raise ScenarioError(f"{source}: objects[{i}].name: {err.problem}", err.fix) from err
+
+def validate(scenario: Scenario, source: str = "scenario") -> None:
+    """Checks what the types alone cannot: sane numbers and lengths."""
     if scenario.initial_q and len(scenario.initial_q) != 7:
         raise ScenarioError(
             f"{source}: initial_q has {len(scenario.initial_q)} values (field 'initial_q')",
             "give 7 joint angles in radians, or leave it empty for the home pose",
         )
-    for name in ("time_step", "control_period", "visualization_period"):
-        if getattr(scenario, name) <= 0:
+    for i, obj in enumerate(scenario.objects):
+        if not obj.name:
+            raise ScenarioError(f"{source}: objects[{i}] has no name", "set objects[i].name to a shipped object or a model path")
+    for name, value in (("plant_config.time_step", scenario.plant_config.time_step),
+                        ("control_period", scenario.control_period),
+                        ("visualization.publish_period", scenario.visualization.publish_period)):
+        if value <= 0:
             raise ScenarioError(f"{source}: {name} must be positive", f"set {name} to a positive number of seconds")
-    if scenario.camera.fps <= 0 or scenario.camera.width <= 0 or scenario.camera.height <= 0:
-        raise ScenarioError(f"{source}: camera fps, width and height must be positive", "fix the camera section")
+    for name, camera in scenario.cameras.items():
+        if camera.fps <= 0 or camera.width <= 0 or camera.height <= 0:
+            raise ScenarioError(f"{source}: cameras.{name}: fps, width and height must be positive",
+                                f"fix cameras.{name}.fps / width / height")
+        if not 0 < camera.clipping_near < camera.clipping_far or not 0 < camera.z_near < camera.z_far:
+            raise ScenarioError(f"{source}: cameras.{name}: clipping and depth ranges must be 0 < near < far",
+                                f"fix cameras.{name}.clipping_near/clipping_far and z_near/z_far")
     ws = scenario.placement.workspace
     for axis in ("x", "y", "yaw_deg"):
         lo_hi = getattr(ws, axis)
@@ -194,62 +318,3 @@ def validate(scenario: Scenario, source: str = "scenario") -> None:
                 f"{source}: placement.workspace.{axis} must be [low, high]",
                 f"write e.g. {axis}: [{lo_hi[0] if lo_hi else 0}, {lo_hi[-1] if lo_hi else 1}] with low <= high",
             )
-
-
-def model_of_instance(scenario: Scenario, instance: str) -> str:
-    """The model (name or path) behind an object instance name of resolve_placements."""
-    for name, model, _ in resolve_placements(scenario):
-        if name == instance:
-            return model
-    raise ScenarioError(
-        f"no object instance '{instance}' in the scenario",
-        "use one of: " + ", ".join(name for name, _, _ in resolve_placements(scenario)),
-    )
-
-
-def resolve_placements(scenario: Scenario) -> list[tuple]:
-    """(instance name, model, X_WO RigidTransform) for every object: fixed poses as given, the rest drawn from
-    the placement seed. Deterministic for a given scenario."""
-    from pydrake.math import RigidTransform, RollPitchYaw
-
-    from graspdiagram.station.objects import object_info
-
-    rng = np.random.default_rng(scenario.placement.seed)
-    ws = scenario.placement.workspace
-    placed: list[tuple[np.ndarray, float, float]] = []  # (xy, radius, top z)
-    out = []
-    used_names: dict[str, int] = {}
-    for obj in scenario.objects:
-        info = object_info(obj.name)
-        base = obj.instance or info.name
-        count = used_names.get(base, 0)
-        used_names[base] = count + 1
-        instance = base if count == 0 else f"{base}_{count}"
-        radius, height = info.card.footprint_radius, info.card.height
-        if obj.pose is not None:
-            X = obj.pose.to_rigid_transform()
-            placed.append((X.translation()[:2], radius, X.translation()[2] + height))
-            out.append((instance, obj.name, X))
-            continue
-        for _attempt in range(200):
-            xy = np.array([rng.uniform(*ws.x), rng.uniform(*ws.y)])
-            clear = all(
-                np.linalg.norm(xy - other) >= radius + r + scenario.placement.gap
-                for other, r, _ in placed
-            )
-            if clear or scenario.placement.allow_overlap:
-                break
-        else:
-            raise ScenarioError(
-                f"cannot place '{instance}' without overlap in the workspace after 200 tries",
-                "enlarge placement.workspace, place fewer objects, or set placement.allow_overlap: true",
-            )
-        yaw = math.radians(rng.uniform(*ws.yaw_deg))
-        # Overlapping objects start on top of what they overlap and settle in simulation.
-        z = 0.001 + max(
-            [top for other, r, top in placed if np.linalg.norm(xy - other) < radius + r] or [0.0]
-        )
-        X = RigidTransform(RollPitchYaw(0, 0, yaw), [xy[0], xy[1], z])
-        placed.append((xy, radius, z + height))
-        out.append((instance, obj.name, X))
-    return out

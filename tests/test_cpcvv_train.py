@@ -36,6 +36,10 @@ def test_training_writes_weights_card_and_curves(trained):
     for v in card["validation"]:  # best checkpoint chosen by validation loss
         h = card["history"][v["net"]]
         assert v["val_loss"] == min(h["val_loss"])
+    # the train command tests the saved nets on the held-out classes (bench cpcvv) for the card
+    test = card["test"]
+    assert test["classes"] == 6 and test["ways"] == 6 and len(test["accuracy_per_net"]) == 3
+    assert 0.0 <= test["accuracy_soft"] <= 1.0
 
 
 def test_held_out_classes_beat_chance(trained, tmp_path):

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 import torch
 
-from graspdiagram.learning.grasp_dataset import DatasetConfig, crop_at, make_crop_set
+from graspdiagram.learning.grasp_dataset import DatasetConfig, crop_at, make_crop_set, to_tensor
 from graspdiagram.learning.grasp_net import CROP, GraspNet, GraspNetConfig, angle_from_outputs, cell_centers
-from graspdiagram.learning.grasp_train import TrainConfig, accuracy, train_grasp_net
+from graspdiagram.learning.grasp_train import TrainConfig, accuracy, grasp_loss, train_grasp_net
 from graspdiagram.learning.grasp_weights import load_grasp_net, save_grasp_net
 from graspdiagram.learning.reptile import ReptileConfig, reptile_init
 from graspdiagram.errors import ModelFileError
@@ -107,21 +107,69 @@ def test_loading_bad_weights_is_a_clear_error(tmp_path):
         load_grasp_net(bad)
 
 
-def test_reptile_changes_the_initialisation_and_speeds_up_a_new_task():
-    tasks = [make_crop_set(synthetic_frame(s, c, seed=i), config=SMALL, seed=i)
-             for i, (s, c) in enumerate([("bar", (200, 40, 40)), ("L", (40, 160, 60)), ("ring", (40, 60, 200))])]
-    config = ReptileConfig(meta_iterations=40, inner_steps=5, batch_size=64, seed=0)
-    init = reptile_init(tasks, config)
-    fresh = GraspNet().state_dict()
-    assert any(not torch.allclose(init[k], fresh[k]) for k in fresh)
-    held_out = synthetic_frame("duck", (220, 200, 30), seed=9)
-    train = make_crop_set(held_out, config=SMALL, seed=20)
-    val = make_crop_set(held_out, config=SMALL, seed=21)
-    scratch_losses, reptile_losses = [], []
+EARLIER = [("bar", (200, 40, 40)), ("L", (40, 160, 60)), ("ring", (40, 60, 200))]
+
+
+def _fixed_steps(iterations: int, seed: int) -> TrainConfig:
+    """Exactly `iterations` Adam steps (no early stop), deterministic in fp32."""
+    return TrainConfig(iterations=iterations, eval_every=10**6, batch_size=64, seed=seed,
+                       early_stop_accuracy=None, bf16="off")
+
+
+@torch.inference_mode()
+def _loss_on(net: GraspNet, crops) -> float:
+    net.eval()
+    pred = net(to_tensor(crops.images))[:, :, 0, 0]
+    return float(grasp_loss(pred, torch.from_numpy(crops.targets())))
+
+
+def _weights(state: dict) -> dict:
+    names = {name for name, _ in GraspNet().named_parameters()}
+    return {k: v for k, v in state.items() if k in names}
+
+
+def test_reptile_init_adapts_to_a_new_demonstration_faster_than_random_or_single_object_pretraining():
+    tasks = [make_crop_set(synthetic_frame(s, c, seed=i), config=SMALL, seed=i) for i, (s, c) in enumerate(EARLIER)]
+    config = ReptileConfig(meta_iterations=40, inner_steps=5, batch_size=64, seed=0, bf16="off")
+    reptile = reptile_init(tasks, config)
+    # The same number of gradient steps spent on one earlier object instead of meta-learning.
+    one_object, _ = train_grasp_net(tasks[0], None, _fixed_steps(config.meta_iterations * config.inner_steps, 0))
+    inits = {"random": None, "one object": one_object.state_dict(), "reptile": reptile}
+    new_demo = synthetic_frame("duck", (220, 200, 30), seed=9)  # a shape and colour Reptile never saw
+    train = make_crop_set(new_demo, config=SMALL, seed=20)
+    val = make_crop_set(new_demo, config=SMALL, seed=21)
+    losses = {name: [] for name in inits}
+    accuracies = {name: [] for name in inits}
     for seed in (1, 2):
-        short = TrainConfig(iterations=40, eval_every=40, batch_size=64, seed=seed)
-        _, from_scratch = train_grasp_net(train, val, short)
-        _, from_reptile = train_grasp_net(train, val, short, init_state=init)
-        scratch_losses.append(from_scratch.history[-1]["loss"])
-        reptile_losses.append(from_reptile.history[-1]["loss"])
-    assert np.mean(reptile_losses) < np.mean(scratch_losses)
+        for name, state in inits.items():
+            net, _ = train_grasp_net(train, None, _fixed_steps(20, seed), init_state=state)
+            losses[name].append(_loss_on(net, val))
+            accuracies[name].append(accuracy(net, val))
+    # After the same 20 steps on the new demonstration, Reptile's held-out loss is lower for
+    # every training seed than either baseline's best (measured: about 0.43-0.50 against 0.72-0.77).
+    assert max(losses["reptile"]) < 0.85 * min(losses["random"] + losses["one object"]), losses
+    assert min(accuracies["reptile"]) > 0.9, accuracies
+    assert np.mean(accuracies["reptile"]) > np.mean(accuracies["random"]) + 0.05, accuracies
+    assert np.mean(accuracies["reptile"]) > np.mean(accuracies["one object"]) + 0.05, accuracies
+
+
+def test_the_meta_update_moves_the_weights_an_epsilon_step_toward_the_task_adapted_weights():
+    task = make_crop_set(synthetic_frame("bar", (200, 40, 40)), config=SMALL, seed=0)
+    torch.manual_seed(123)
+    start = GraspNet().state_dict()
+
+    def one_meta_step(epsilon: float) -> dict:
+        config = ReptileConfig(meta_iterations=1, inner_steps=4, batch_size=64, meta_step=epsilon, seed=3, bf16="off")
+        return _weights(reptile_init([task], config, init_state=start))
+
+    adapted = one_meta_step(1.0)  # a full step lands on the inner loop's adapted weights
+    moved = one_meta_step(0.25)
+    theta = _weights(start)
+    assert any(not torch.allclose(adapted[k], theta[k]) for k in theta)
+    for k in theta:
+        torch.testing.assert_close(moved[k], theta[k] + 0.25 * (adapted[k] - theta[k]), atol=1e-6, rtol=1e-5)
+    # The adapted weights are adapted to the task: they fit it better than the start does.
+    before, after = GraspNet(), GraspNet()
+    before.load_state_dict(start)
+    after.load_state_dict({**start, **adapted})
+    assert _loss_on(after, task) < _loss_on(before, task)

@@ -13,7 +13,8 @@ from graspdiagram.perception.hands.mediapipe_tracker import (
     MediaPipeHandTracker,
     lift_to_3d,
 )
-from graspdiagram.perception.types import (
+from graspdiagram.registration.files import read_rgb
+from graspdiagram.values import (
     INDEX_MCP,
     INDEX_TIP,
     MIDDLE_MCP,
@@ -26,7 +27,6 @@ from graspdiagram.perception.types import (
     CameraIntrinsics,
     HandLandmarks,
 )
-from graspdiagram.registration.files import read_rgb
 
 
 @pytest.fixture(scope="module")
@@ -104,7 +104,7 @@ def test_no_hand_gives_nothing_and_the_cli_says_so(tracker, tmp_path, capsys):
 
 
 def test_cli_json_lists_21_pixel_landmarks(photos, capsys):
-    assert main(["hands", str(photos[0]), "--json"]) == 0
+    assert main(["hands", str(photos[0]), "--json", "-"]) == 0
     payload = json.loads(capsys.readouterr().out)
     assert len(payload["landmarks"]) == 21
     assert payload["handedness"] in ("Left", "Right") and 0 < payload["score"] <= 1

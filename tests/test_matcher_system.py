@@ -6,10 +6,14 @@ from pydrake.systems.analysis import Simulator
 
 from graspdiagram.learning.cpcvv import voting
 from graspdiagram.learning.cpcvv.match import MatchScores
-from graspdiagram.perception.matcher_system import (InMemorySupport, Matcher, MatcherConfig,
-                                                    MatcherSystem, MatchStatus)
-from graspdiagram.perception.types import Segment
-from graspdiagram.store.records import LearnedObject
+from graspdiagram.perception.matcher_system import (
+    InMemorySupport,
+    MatchStatus,
+    Matcher,
+    MatcherConfig,
+    MatcherSystem,
+)
+from graspdiagram.values import LearnedObject, Segment
 
 
 def _blob(color, shape=(40, 30), angle=0.0):
@@ -147,7 +151,7 @@ def test_unchanged_inputs_are_not_matched_again(store):
 def test_with_shipped_cpcvv_weights():
     """The real nets: rendered views of held-out synthetic objects (a seed never trained on)."""
     from graspdiagram.data.render import RenderConfig
-    from graspdiagram.data.synth_classes import synthesize_dataset
+    from graspdiagram.data.synthesize import synthesize_dataset
     from graspdiagram.data.fss import load_pair, masked_crop, scan_fss
     import tempfile
     from pathlib import Path

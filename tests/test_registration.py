@@ -7,11 +7,13 @@ import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 
 from graspdiagram.errors import PerceptionError
-from graspdiagram.perception.types import Segment
+from graspdiagram.geometry import look_at
+from graspdiagram.registration.grasp_from_hand import object_frame
 from graspdiagram.registration.register import register_object
-from graspdiagram.registration.sim_demo import simulate_demonstration
-from graspdiagram.station.scene import look_at
+from graspdiagram.simulated.demonstration import simulate_demonstration
+from graspdiagram.simulated.hand import default_poser, pinch_target_for_object
 from graspdiagram.store import ObjectStore
+from graspdiagram.values import INDEX_TIP, THUMB_TIP, Segment
 
 X_WO = RigidTransform(RollPitchYaw(0, 0, -0.4), [0.48, -0.03, 0.0])
 X_WC = look_at([0.75, 0.2, 0.5], [0.48, -0.03, 0.03])
@@ -64,17 +66,61 @@ def test_registration_stores_every_field(demo, store, encoder):
     full[v0:v1, u0:u1] = stored.mask
     assert (full & gt).sum() / (full | gt).sum() >= 0.9
     assert np.isfinite(stored.principal_axis)
-    # landmarks in O: the pinch sits on the object, the wrist above the table
+    # landmarks and grasp in O (their values: test_landmarks_and_grasp_in_o_match_the_simulators_truth)
     assert stored.hand_landmarks_O.shape == (21, 3)
-    X_WO_est = np.asarray(stored.extra["X_WO"])
-    lm_W = stored.hand_landmarks_O @ X_WO_est[:3, :3].T + X_WO_est[:3, 3]
-    assert np.allclose(lm_W, demo.keypoints_W, atol=1e-6)
-    # the grasp in O
     assert stored.grasp.frame == "object" and stored.grasp.X_FG.shape == (4, 4)
     assert 0.03 < stored.grasp.width < 0.15
-    X_WG = X_WO_est @ stored.grasp.X_FG
-    assert np.linalg.norm(X_WG[:3, 3] - demo.pinch_point_W) < 0.01
     assert stored.extra["handedness"] == "Right" and stored.method == "imitation"
+
+
+X_WC_OTHER = look_at([0.62, -0.40, 0.55], [0.48, -0.03, 0.05])  # the grasp image's camera
+
+
+@pytest.fixture(scope="module")
+def two_view_demo():
+    """The same hand pose on the same mug, seen by two cameras: (object view, grasp view)."""
+    target = pinch_target_for_object("mug", X_WO, tilt_toward=X_WC.translation())
+    pose = default_poser().pose_for(target)
+    object_view = simulate_demonstration("mug", X_WO, X_WC, distractors=DISTRACTORS, hand_pose=pose)
+    grasp_view = simulate_demonstration("mug", X_WO, X_WC_OTHER, distractors=DISTRACTORS, hand_pose=pose)
+    return object_view, grasp_view
+
+
+def _true_object_points_W(images) -> np.ndarray:
+    """The simulator's own mask of the mug, back-projected by hand through the pinhole model
+    and the camera pose the test chose (no project code on this path)."""
+    K = images.intrinsics
+    vv, uu = np.nonzero((images.label == images.labels["mug"]) & np.isfinite(images.depth) & (images.depth > 0))
+    z = images.depth[vv, uu].astype(float)
+    p_C = np.stack([(uu - K.cx) * z / K.fx, (vv - K.cy) * z / K.fy, z], axis=1)
+    R_WC, p_WC = X_WC.rotation().matrix(), X_WC.translation()
+    return p_C @ R_WC.T + p_WC
+
+
+def test_landmarks_and_grasp_in_o_match_the_simulators_truth(two_view_demo, encoder):
+    """Object image from one camera, grasp image from another: a hand converted with the wrong
+    camera, or any frame mix-up, puts the landmarks centimetres away from the truth, which
+    comes from the simulator (the hand model's key points, the mug's label image)."""
+    object_view, grasp_view = two_view_demo
+    oi, gi = object_view.object_images, grasp_view.grasp_images
+    result = register_object("mug", object_rgb=oi.color, grasp_rgb=gi.color, object_depth=oi.depth,
+                             grasp_depth=gi.depth, intrinsics=oi.intrinsics, X_WC_object=X_WC,
+                             X_WC_grasp=X_WC_OTHER, store=None, encoder=encoder, hands=grasp_view.hands)
+    landmarks_O = result.learned.hand_landmarks_O
+    truth_W = grasp_view.keypoints_W  # the hand model's key points in the plant
+    points_W = _true_object_points_W(oi)
+    centroid = points_W.mean(axis=0)
+    # O: origin at the visible object's centroid, +Z up. Heights above that centroid and
+    # distances from its vertical axis need no in-plane axis:
+    rel = truth_W - centroid
+    assert np.abs(landmarks_O[:, 2] - rel[:, 2]).max() < 0.005
+    assert np.abs(np.linalg.norm(landmarks_O[:, :2], axis=1) - np.linalg.norm(rel[:, :2], axis=1)).max() < 0.005
+    # In full, against O built on the true mask.
+    X_WO_true_mask = object_frame(points_W)
+    truth_O = (truth_W - X_WO_true_mask[:3, 3]) @ X_WO_true_mask[:3, :3]
+    assert np.abs(landmarks_O - truth_O).max() < 0.008
+    pinch_O = 0.5 * (truth_O[THUMB_TIP] + truth_O[INDEX_TIP])
+    assert np.linalg.norm(result.learned.grasp.X_FG[:3, 3] - pinch_O) < 0.008
 
 
 def test_no_hand_is_refused_and_nothing_is_written(demo, store, encoder):

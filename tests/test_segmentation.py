@@ -1,23 +1,25 @@
-"""The default tabletop segmenter on rendered scenes, its point prompts, SAM's fallback, the
-LeafSystem and the `segment` command."""
+"""The default tabletop segmenter on rendered scenes (touching pairs, clutter, colour only), its
+point prompts, the LeafSystem and the `segment` command. SAM: tests/test_sam.py."""
 
 from __future__ import annotations
 
 import json
 
+import cv2
 import numpy as np
 import pytest
 
 from graspdiagram.cli import main
-from graspdiagram.errors import ModelFileError
-from graspdiagram.perception.segmentation.sam import NO_CHECKPOINT_MESSAGE, SamSegmenter, make_segmenter
-from graspdiagram.perception.segmentation.sim_scenes import (
+from graspdiagram.perception.segmentation.tabletop import TabletopSegmenter
+from graspdiagram.simulated.scenes import (
+    ClutterConfig,
     best_iou_per_object,
+    generate_clutter_scene,
     mask_iou,
     render_scene,
     touching_scene,
 )
-from graspdiagram.perception.segmentation.tabletop import TabletopSegmenter
+from graspdiagram.station.objects import object_names
 
 PAIRS = [("mug", "small_box"), ("banana", "spoon")]
 
@@ -37,8 +39,6 @@ def test_two_touching_objects_come_apart(touching, segmenter):
     assert len(gt) == 2
     # they really touch: one piece above the table in depth
     a, b = (np.asarray(m, np.uint8) for m in gt.values())
-    import cv2
-
     assert (cv2.dilate(a, np.ones((3, 3), np.uint8)) & b).any()
     segments = segmenter.segment(touching.color, touching.depth, touching.intrinsics)
     ious = best_iou_per_object(gt, [s.mask for s in segments])
@@ -91,14 +91,63 @@ def test_excluded_pixels_never_join_a_segment(touching, segmenter):
 
 
 def test_no_depth_still_finds_objects_apart_from_each_other(segmenter):
-    from graspdiagram.perception.segmentation.sim_scenes import ClutterConfig, generate_clutter_scene
-
     cfg = ClutterConfig(min_objects=3, max_objects=3, touch_probability=0.0, stack_probability=0.0,
                         randomize_table_colour=False)
     scene = render_scene(generate_clutter_scene(5, ["small_box", "cup", "tape_roll"], cfg))
     segments = segmenter.segment(scene.color)
-    ious = best_iou_per_object(scene.object_masks(150), [s.mask for s in segments])
-    assert len(ious) == 3 and np.median(list(ious.values())) >= 0.6, ious
+    gt = scene.object_masks(150)
+    ious = best_iou_per_object(gt, [s.mask for s in segments])
+    # measured: 0.98-0.99 for each of the three
+    assert len(ious) == 3 and min(ious.values()) >= 0.95, ious
+    # each object found once, and nothing else (no table patch, no shadow)
+    assert len(segments) == 3
+    assert sorted(_majority_object(s.mask, gt) for s in segments) == sorted(gt)
+    assert min(_share_on_objects(s.mask, scene) for s in segments) >= 0.95
+
+
+def _objects_union(scene) -> np.ndarray:
+    union = np.zeros(scene.label.shape, bool)
+    for mask in scene.object_masks(1).values():
+        union |= mask
+    return union
+
+
+def _share_on_objects(mask: np.ndarray, scene) -> float:
+    """Share of a segment's pixels that the renderer labels as some object (not the table)."""
+    return float((mask & _objects_union(scene)).sum() / mask.sum())
+
+
+def _majority_object(mask: np.ndarray, gt: dict[str, np.ndarray]) -> str:
+    return max(gt, key=lambda name: int((mask & gt[name]).sum()))
+
+
+CLUTTER_SEEDS = range(4)  # development seeds (docs/evaluation.md): the bench's reported ones are others
+
+
+@pytest.fixture(scope="module")
+def clutter():
+    return [render_scene(generate_clutter_scene(seed, object_names())) for seed in CLUTTER_SEEDS]
+
+
+def test_cluttered_scenes_reach_the_benchmarked_mask_quality(clutter, segmenter):
+    """Touching, stacked and occluded household objects, with depth."""
+    pooled = []
+    for scene in clutter:
+        segments = segmenter.segment(scene.color, scene.depth, scene.intrinsics)
+        gt = scene.object_masks(150)
+        ious = best_iou_per_object(gt, [s.mask for s in segments])
+        pooled += ious.values()
+        # no segment is a patch of table
+        assert min(_share_on_objects(s.mask, scene) for s in segments) >= 0.95, scene.scene.seed
+        union = _objects_union(scene)
+        for name, mask in gt.items():
+            covering = [s for s in segments if (s.mask & mask).sum() > 0.05 * mask.sum()]
+            assert covering, f"seed {scene.scene.seed}: {name} not found"
+            near_other = cv2.dilate(mask.astype(np.uint8), np.ones((7, 7), np.uint8)).astype(bool) & union & ~mask
+            if not near_other.any():  # an object standing apart in the image: found once, whole
+                assert len(covering) == 1 and ious[name] >= 0.9, (scene.scene.seed, name, ious[name])
+    # measured on these seeds: median 0.975 (bench registration, 50 scenes: 0.976)
+    assert np.median(pooled) >= 0.95, pooled
 
 
 def test_segmenter_system_holds_segments_in_state(touching, segmenter):
@@ -129,27 +178,7 @@ def test_segmenter_system_holds_segments_in_state(touching, segmenter):
     assert len(system.GetOutputPort("segments").Eval(context)) == 1
 
 
-def test_sam_without_checkpoint_falls_back_with_a_message():
-    notes = []
-    seg = make_segmenter("sam", None, warn=notes.append)
-    assert isinstance(seg, TabletopSegmenter)
-    assert notes == [NO_CHECKPOINT_MESSAGE] and "checkpoint" in notes[0]
-
-
-def test_sam_rejects_missing_and_foreign_checkpoints(tmp_path):
-    with pytest.raises(ModelFileError, match="does not exist"):
-        SamSegmenter(tmp_path / "nope.pth")
-    import torch
-
-    bogus = tmp_path / "bogus.pth"
-    torch.save({"some.weight": torch.zeros(3)}, bogus)
-    with pytest.raises(ModelFileError, match="not a Segment Anything model"):
-        SamSegmenter(bogus)
-
-
 def test_segment_command_writes_masks(touching, tmp_path, capsys):
-    import cv2
-
     img, dep = tmp_path / "scene.png", tmp_path / "depth.npy"
     cv2.imwrite(str(img), touching.color[:, :, ::-1])
     np.save(dep, touching.depth)
@@ -157,7 +186,7 @@ def test_segment_command_writes_masks(touching, tmp_path, capsys):
     intr = f"{K.fx},{K.fy},{K.cx},{K.cy}"
     out = tmp_path / "labels.png"
     assert main(["segment", str(img), "--depth", str(dep), "--intrinsics", intr, "--out", str(out),
-                 "--json"]) == 0
+                 "--json", "-"]) == 0
     rows = json.loads(capsys.readouterr().out)["segments"]
     labels = cv2.imread(str(out), cv2.IMREAD_UNCHANGED)
     assert labels.max() == len(rows) >= 2

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 
+from graspdiagram.geometry import look_at
 from graspdiagram.paths import models_dir
 from graspdiagram.perception.hands import hand_model
 from graspdiagram.perception.hands.sim_tracker import SimHandTracker, SimTrackerConfig
-from graspdiagram.perception.types import INDEX_TIP, THUMB_TIP
-from graspdiagram.registration.sim_demo import simulate_demonstration
-from graspdiagram.station.scene import look_at
+from graspdiagram.simulated.demonstration import simulate_demonstration
+from graspdiagram.values import INDEX_TIP, THUMB_TIP
 
 X_WO = RigidTransform(RollPitchYaw(0, 0, 0.6), [0.5, 0.02, 0.0])
 X_WC = look_at([0.25, -0.3, 0.5], [0.5, 0.02, 0.03])
@@ -31,7 +31,7 @@ def test_shipped_hand_model_matches_its_generator():
 def test_hand_model_has_the_21_keypoint_frames_and_finger_joints():
     from pydrake.multibody.plant import MultibodyPlant
 
-    from graspdiagram.perception.hands.sim_hand import add_hand
+    from graspdiagram.simulated.hand import add_hand
 
     plant = MultibodyPlant(0.0)
     hand = add_hand(plant)
@@ -44,7 +44,7 @@ def test_hand_model_has_the_21_keypoint_frames_and_finger_joints():
         assert plant.GetJointByName(name, hand).type_name() == "revolute"
     # flat hand: every finger tip is farther from the wrist than its knuckle
     context = plant.CreateDefaultContext()
-    from graspdiagram.perception.hands.sim_hand import hand_keypoints_W
+    from graspdiagram.simulated.hand import hand_keypoints_W
 
     kp = hand_keypoints_W(plant, context, hand)
     for tip, mcp in ((8, 5), (12, 9), (16, 13), (20, 17)):
@@ -108,7 +108,7 @@ def test_sim_tracker_system_in_a_diagram(demo):
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
     from pydrake.systems.framework import DiagramBuilder
 
-    from graspdiagram.perception.hands.sim_hand import add_hand, default_poser, set_hand_pose
+    from graspdiagram.simulated.hand import add_hand, default_poser, set_hand_pose
     from graspdiagram.perception.hands.system import SimHandTrackerSystem
 
     builder = DiagramBuilder()

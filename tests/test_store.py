@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from graspdiagram.errors import StoreError
-from graspdiagram.perception.types import ParallelGrasp
-from graspdiagram.store import Demonstration, LearnedObject, ObjectStore, schema
+from graspdiagram.store import ObjectStore, schema
+from graspdiagram.values import Demonstration, LearnedObject, ParallelGrasp
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -9,9 +9,11 @@ import pytest
 
 from graspdiagram.data import meshes
 from graspdiagram.data.fss import load_pair, masked_crop, scan_fss, split_classes
-from graspdiagram.data.render import RenderConfig, discover_models, render_models
-from graspdiagram.data.synth_classes import (GENERATOR_VERSION, families, make_class,
-                                             synthesize_dataset, texture_image)
+from graspdiagram.data.model_files import discover_models
+from graspdiagram.data.model_mirror import mirror_models
+from graspdiagram.data.render import RenderConfig, render_models
+from graspdiagram.data.synth_classes import GENERATOR_VERSION, families, make_class, texture_image
+from graspdiagram.data.synthesize import synthesize_dataset
 from graspdiagram.errors import GraspDiagramError, ModelFileError
 
 V2_FINGERPRINT = "21b47356909898df324351a726bfabfea430a567b3d1cb482191078f9f742e2f"
@@ -121,6 +123,47 @@ def test_render_folder_of_urdf_sdf_obj_with_a_broken_model(tmp_path):
     assert "broken" in report.skipped and "missing.obj" in report.skipped["broken"]
     assert [c.name for c in scan_fss(out)] == ["000", "001", "ring"]
     assert not (src / "000" / "000.obj").read_text().count("vn ")  # the source is untouched
+
+
+def test_discovery_names_each_model_once_and_skips_meshes_of_described_models(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "a" / "cup.urdf").write_text("<robot/>")
+    (tmp_path / "a" / "cup.obj").write_text("v 0 0 0\n")  # the URDF's mesh, not a model of its own
+    (tmp_path / "b").mkdir()
+    (tmp_path / "b" / "cup.sdf").write_text("<sdf/>")  # the same stem again
+    (tmp_path / "loose").mkdir()
+    (tmp_path / "loose" / "odd name!.obj").write_text("v 0 0 0\n")
+    (tmp_path / ".hidden").mkdir()
+    (tmp_path / ".hidden" / "x.urdf").write_text("<robot/>")
+    found = {m.name: m.path.relative_to(tmp_path).as_posix() for m in discover_models(tmp_path)}
+    assert found == {"a_cup": "a/cup.urdf", "b_cup": "b/cup.sdf", "odd_name": "loose/odd name!.obj"}
+    with pytest.raises(ModelFileError, match="does not exist"):
+        discover_models(tmp_path / "nope")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ModelFileError, match="no .urdf, .sdf or .obj"):
+        discover_models(tmp_path / "empty")
+
+
+def test_the_mirror_is_loadable_and_leaves_the_source_alone(tmp_path):
+    src = tmp_path / "src"
+    (src / "thing").mkdir(parents=True)
+    urdf = ('<robot name="t" xmlns:drake="http://drake.mit.edu"><link name="l"><visual><geometry>'
+            '<drake:capsule radius="0.01" length="0.1"/></geometry></visual><collision><geometry>'
+            '<mesh filename="hull.vtk"/></geometry></collision></link></robot>')
+    (src / "thing" / "thing.urdf").write_text(urdf)
+    (src / "thing" / "texture.png").write_bytes(b"png")
+    (src / "loose").mkdir()
+    meshes.write_obj(src / "loose" / "ring.obj", meshes.torus(0.05, 0.015), "ring", (0.9, 0.6, 0.1))
+    bare = (src / "loose" / "ring.obj").read_text()
+    (src / "loose" / "ring.obj").write_text("".join(l for l in bare.splitlines(True) if not l.startswith("vn ")))
+    mirrored = {m.name: m.path for m in mirror_models(src, discover_models(src), tmp_path / "dest")}
+    copy = mirrored["thing"].read_text()
+    assert "<collision" not in copy and "drake:capsule" in copy
+    assert (tmp_path / "dest" / "thing" / "texture.png").is_symlink()
+    assert mirrored["ring"].suffix == ".sdf" and "ring.obj" in mirrored["ring"].read_text()
+    assert "vn " in (tmp_path / "dest" / "loose" / "ring.obj").read_text()
+    assert (src / "thing" / "thing.urdf").read_text() == urdf
+    assert "vn " not in (src / "loose" / "ring.obj").read_text()
 
 
 def test_render_keeps_drake_extension_geometry(tmp_path):

@@ -7,11 +7,10 @@ import platform
 import time
 
 import numpy as np
+import torch
 
 
 def machine_info() -> dict:
-    import torch
-
     return {
         "cpu_count": os.cpu_count(),
         "torch_threads": torch.get_num_threads(),

@@ -7,18 +7,103 @@ are left out (unless asked), so on the training data folder only its held-out te
 count. Speed: `ms_per_query` is the batched cost of one C-way query (embedding + k x C head
 pairs, stored features cached); `ms_match_10x15` is the latency of the matcher's whole job for
 10 candidate crops against 15 stored objects (alignment, preprocessing, embedding, heads).
+
+Which set a data folder is (SETS, docs/evaluation.md) follows from its render_manifest.json and
+the weights' card (`classify_render`): the training render's held-out classes are synth-test, a
+render with another generator seed synth-dev, renders of pybullet_data/random_urdfs and of
+models/objects the two evaluation sets; anything else is external.
 """
 
 from __future__ import annotations
 
+import json
 import platform
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+import torch
+from tqdm import tqdm
 
+from graspdiagram.bench.sets import BenchSet, external_set
+from graspdiagram.data.fss import load_pair, masked_crop, scan_fss
 from graspdiagram.errors import GraspDiagramError
+from graspdiagram.learning.cpcvv import oneshot
+from graspdiagram.learning.cpcvv.augment import net_input, to_tensor
+from graspdiagram.learning.cpcvv.match import CPCVVMatcher
+from graspdiagram.learning.cpcvv.weights import default_weights_dir, read_card, trained_classes
+from graspdiagram.paths import REPO_DIR, models_dir
+
+SYNTH_GENERATOR = "graspdiagram.data.synth_classes"  # the manifest's "generator" of `data synth`
+
+
+def cpcvv_sets(bench: str) -> dict[str, BenchSet]:
+    """The sets of `bench cpcvv` (and of `bench colour`, which scores the same renders)."""
+    return {s.name: s for s in (
+        BenchSet(bench, "validation", "development",
+                 "not a bench run: the validation slots inside `train cpcvv` (the card's `validation`)"),
+        BenchSet(bench, "synth-dev", "development",
+                 "a `data synth` render whose generator seed differs from the weights' training render"),
+        BenchSet(bench, "synth-test", "evaluation",
+                 "the held-out test classes of the render the weights were trained on (the card's split)"),
+        BenchSet(bench, "random_urdfs", "evaluation",
+                 "`data render --models pybullet_data/random_urdfs`: random objects, never trained on"),
+        BenchSet(bench, "household", "evaluation",
+                 "`data render --models models/objects`: the shipped household objects, never trained on"),
+    )}
+
+
+CPCVV_SETS = cpcvv_sets("cpcvv")
+SETS = tuple(CPCVV_SETS.values())
+TRAINING_RENDER = "training-render"  # render_kind of the weights' own training data
+
+
+def render_kind(data_root: Path, card: dict) -> tuple[str, str]:
+    """(kind, what): kind is TRAINING_RENDER, synth-dev, random_urdfs, household or external;
+    `what` says why, for an external set's line."""
+    manifest = Path(data_root) / "render_manifest.json"
+    if not manifest.is_file():
+        return "external", f"{data_root}: no render_manifest.json (a folder the project did not render)"
+    try:
+        m = json.loads(manifest.read_text())
+    except (OSError, ValueError) as err:
+        return "external", f"{data_root}: unreadable render_manifest.json ({err})"
+    if m.get("generator") == SYNTH_GENERATOR:
+        trained = card.get("data", {})
+        seed, version = m.get("generator_seed"), m.get("generator_version")
+        if trained.get("generator") != SYNTH_GENERATOR or trained.get("generator_seed") is None:
+            return "external", f"{data_root}: a synth render, but the weights' card names no synth training render"
+        if version != trained.get("generator_version"):
+            return "external", (f"{data_root}: synth generator version {version}; the weights were trained "
+                                f"on version {trained.get('generator_version')}")
+        if seed == trained.get("generator_seed"):
+            return TRAINING_RENDER, f"{data_root}: the weights' training render (generator seed {seed})"
+        return "synth-dev", f"{data_root}: synth generator seed {seed}"
+    root = m.get("models_root")
+    if root is None:
+        return "external", f"{data_root}: the manifest names no models_root"
+    candidates = [Path(root)] if Path(root).is_absolute() else [Path.cwd() / root, REPO_DIR / root]
+    resolved = [c.resolve() for c in candidates]
+    for r in resolved:
+        parts = r.parts
+        if any(parts[i:i + 2] == ("pybullet_data", "random_urdfs") for i in range(len(parts) - 1)):
+            return "random_urdfs", f"{data_root}: rendered from {root}"
+    if (models_dir() / "objects").resolve() in resolved:
+        return "household", f"{data_root}: rendered from {root}"
+    return "external", f"{data_root}: models rendered from {root}"
+
+
+def classify_cpcvv_data(data_root: Path, card: dict, include_training_classes: bool = False) -> BenchSet:
+    """The set `bench cpcvv --data data_root` reports under, for weights with this card."""
+    kind, what = render_kind(data_root, card)
+    if kind == TRAINING_RENDER:
+        if include_training_classes:
+            return external_set("cpcvv", "external", f"{what}, every class (trained ones included)")
+        return CPCVV_SETS["synth-test"]
+    if kind in CPCVV_SETS:
+        return CPCVV_SETS[kind]
+    return external_set("cpcvv", "external", what)
 
 
 @dataclass
@@ -32,20 +117,25 @@ class BenchConfig:
     threads: int = 2
 
 
+def training_class_names(bench_set: BenchSet, card: dict) -> set[str]:
+    """The class names in the data that are the weights' training classes. Another generator
+    seed reuses the names (s<index>_<family>) for other shapes: in synth-dev, none are."""
+    return set() if bench_set.name == "synth-dev" else trained_classes(card)
+
+
+def cpcvv_set(data_root: Path, weights_dir: Path | None, include_training_classes: bool = False) -> BenchSet:
+    """The set of `bench cpcvv --data data_root` for the weights in weights_dir (default shipped)."""
+    return classify_cpcvv_data(data_root, read_card(weights_dir or default_weights_dir()),
+                               include_training_classes)
+
+
 def run_bench(data_root: Path, weights_dir: Path | None, cfg: BenchConfig, progress: bool = True) -> dict:
-    import torch
-    from tqdm import tqdm
-
-    from graspdiagram.data.fss import scan_fss
-    from graspdiagram.learning.cpcvv import oneshot
-    from graspdiagram.learning.cpcvv.match import CPCVVMatcher
-    from graspdiagram.learning.cpcvv.weights import trained_classes
-
     torch.set_num_threads(cfg.threads)
     matcher = CPCVVMatcher.from_weights(weights_dir, threads=cfg.threads)
     card = matcher.card
+    bench_set = classify_cpcvv_data(data_root, card, cfg.include_training_classes)
     classes = scan_fss(data_root)
-    trained = trained_classes(card)
+    trained = training_class_names(bench_set, card)
     excluded = [c.name for c in classes if c.name in trained]
     if excluded and not cfg.include_training_classes:
         classes = [c for c in classes if c.name not in trained]
@@ -84,6 +174,7 @@ def run_bench(data_root: Path, weights_dir: Path | None, cfg: BenchConfig, progr
         return float(np.mean([r[key] for r in per_round]))
 
     result = {
+        "set": bench_set.as_json(),
         "data": str(data_root),
         "weights": str(weights_dir or "models/cpcvv (shipped)"),
         "backbone": card["network"]["backbone"],
@@ -115,11 +206,6 @@ def run_bench(data_root: Path, weights_dir: Path | None, cfg: BenchConfig, progr
 def load_net_inputs(classes, size: int, progress: bool = True):
     """Every image of `classes` as the nets see it: (uint8 tensor (N, 3, S, S), labels (N,)
     indexing `classes`)."""
-    from tqdm import tqdm
-
-    from graspdiagram.data.fss import load_pair
-    from graspdiagram.learning.cpcvv.augment import net_input, to_tensor
-
     images, labels = [], []
     for ci, c in enumerate(tqdm(classes, desc="load", unit="class", disable=not progress)):
         for img, msk in zip(c.images, c.masks):
@@ -132,8 +218,6 @@ def time_matcher(matcher, classes, cfg: BenchConfig, n_candidates: int = 10, n_s
     """Latency of matching 10 candidate crops against 15 stored objects (their features cached):
     from masked crops as a segmenter gives them, through alignment, resizing, embedding and
     the k x 10 x 15 head pairs."""
-    from graspdiagram.data.fss import load_pair, masked_crop
-
     rng = np.random.default_rng(cfg.seed + 1)
     stored_cls = rng.choice(len(classes), min(n_stored, len(classes)), replace=False)
     stored = [masked_crop(*load_pair(classes[c].images[0], classes[c].masks[0])) for c in stored_cls]

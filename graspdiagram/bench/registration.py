@@ -1,7 +1,11 @@
 """`graspdiagram bench registration`: registration speed and grasp error, segmentation IoU.
 
+Seeds and data come from the chosen set (SETS, docs/evaluation.md): dev (household scenes,
+seeds 0-4999) chooses settings, eval (seeds from 5000, household objects and random_urdfs) only
+reports. Registration timings use the simulator's true hand landmarks (see below).
+
 - Registration: N simulated demonstrations (random object, pose, viewpoint, distractors;
-  seeds from `first_seed`), each registered from its two rendered RGB-D images into a temp
+  seeds from the set's first), each registered from its two rendered RGB-D images into a temp
   store. Timed: both images to stored object (segmentation, grasp, name encoding, store
   write), with warm models; a MediaPipe pass over the grasp image is timed as well (it
   finds no hand in the rendered image, the simulated tracker gives the landmarks instead), so
@@ -9,49 +13,60 @@
   the same object moved to a new random pose and segmented again, against the hand's true
   pinch moved with the object (the paper's "gripping error").
 - Segmentation: mask IoU of the default segmenter against the renderer's label image over
-  `scenes` cluttered scenes (seeds from `scene_seed`, never the tuning seeds 0-49); per
-  object the best-overlapping segment; median over all objects. Optionally the same on
-  pybullet_data's random_urdfs (an external set of shapes never looked at while tuning).
+  `scenes` cluttered scenes (the same seeds as the registrations); per
+  object the best-overlapping segment; median, mean and share >= 0.9 over all objects. In the
+  eval set the same on pybullet_data's random_urdfs (shapes never looked at while tuning).
 """
 
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
+from tqdm import tqdm
 
-from graspdiagram.atomic import write_json
+from graspdiagram.atomic import replacing
 from graspdiagram.bench.common import machine_info, median
+from graspdiagram.bench.sets import Chosen, registration_sets
+from graspdiagram.language.semantic import SentenceEncoder
+from graspdiagram.perception.hands.mediapipe_tracker import MediaPipeHandTracker
+from graspdiagram.perception.segmentation.tabletop import TabletopSegmenter
+from graspdiagram.registration.grasp_from_hand import object_frame, pinch_frame, transfer_grasp
+from graspdiagram.registration.register import register_object, segment_points_W
+from graspdiagram.simulated.demonstration import random_demonstration
+from graspdiagram.simulated.scenes import (
+    best_iou_per_object,
+    generate_clutter_scene,
+    mask_iou,
+    random_urdf_paths,
+    render_scene,
+    renderable_random_urdf,
+)
+from graspdiagram.station.objects import object_names
+from graspdiagram.station.scene import render_tabletop
+from graspdiagram.store import ObjectStore
+
+REGISTRATION_SETS = registration_sets()
+SETS = tuple(s.set for s in REGISTRATION_SETS.values())
+RANDOM_URDF_SCENES = {"dev": 0, "eval": 20}  # random_urdfs are evaluation data only
 
 
 @dataclass
 class RegistrationBenchConfig:
     registrations: int = 20
-    first_seed: int = 1000
     scenes: int = 50
-    scene_seed: int = 1000
-    random_urdf_scenes: int = 20
+    random_urdf_scenes: int = 0
     min_visible_px: int = 150  # objects with fewer visible pixels are not scored
 
 
-def bench_registration(cfg: RegistrationBenchConfig, json_path: str | Path, progress: bool = True) -> dict:
-    import tempfile
-
-    from tqdm import tqdm
-
-    from graspdiagram.language.semantic import SentenceEncoder
-    from graspdiagram.perception.hands.mediapipe_tracker import MediaPipeHandTracker
-    from graspdiagram.perception.segmentation.tabletop import TabletopSegmenter
-    from graspdiagram.registration.register import register_object
-    from graspdiagram.registration.sim_demo import random_demonstration
-    from graspdiagram.station.objects import object_names
-    from graspdiagram.store import ObjectStore
-
-    import os
-
+def bench_registration(cfg: RegistrationBenchConfig, chosen: Chosen, progress: bool = True) -> dict:
+    """Registrations and scenes both take seeds from chosen.seeds.start."""
     names = object_names()
     # One thread: a single short name encodes in ~20 ms; two threads on a busy 2-core machine
     # wait on each other (measured 0.3-1 s per name under load).
@@ -65,7 +80,7 @@ def bench_registration(cfg: RegistrationBenchConfig, json_path: str | Path, prog
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         store = ObjectStore(Path(tmp) / "bench.db")
-        seeds = range(cfg.first_seed, cfg.first_seed + cfg.registrations)
+        seeds = range(chosen.seeds.start, chosen.seeds.start + cfg.registrations)
         for seed in tqdm(seeds, desc="registrations", disable=not progress):
             demo = random_demonstration(seed, names)
             oi, gi = demo.object_images, demo.grasp_images
@@ -115,32 +130,18 @@ def bench_registration(cfg: RegistrationBenchConfig, json_path: str | Path, prog
         "transfer_closing_axis_error_deg": {"median": median([r.get("transfer_axis_deg") for r in ok])},
         "rows": rows,
     }
-    segmentation = segmentation_iou(cfg, progress)
-    payload = {
+    segmentation = segmentation_iou(cfg, chosen.seeds.start, progress)
+    return {
         "benchmark": "registration",
+        "set": chosen.set.as_json(),
         "machine": machine_info(),
-        "config": cfg.__dict__,
+        "config": {**cfg.__dict__, "first_seed": chosen.seeds.start},
         "registration": registration,
         "segmentation": segmentation,
     }
-    write_json(json_path, payload)
-    _plot(segmentation, Path(json_path).with_suffix(".png"))
-    return payload
 
 
-def segmentation_iou(cfg: RegistrationBenchConfig, progress: bool = True) -> dict:
-    from tqdm import tqdm
-
-    from graspdiagram.perception.segmentation.sim_scenes import (
-        best_iou_per_object,
-        generate_clutter_scene,
-        random_urdf_paths,
-        render_scene,
-        renderable_random_urdf,
-    )
-    from graspdiagram.perception.segmentation.tabletop import TabletopSegmenter
-    from graspdiagram.station.objects import object_names
-
+def segmentation_iou(cfg: RegistrationBenchConfig, first_seed: int, progress: bool = True) -> dict:
     segmenter = TabletopSegmenter()
     out = {}
     sets = [("shipped_objects", object_names(), cfg.scenes, None)]
@@ -149,7 +150,7 @@ def segmentation_iou(cfg: RegistrationBenchConfig, progress: bool = True) -> dic
                      renderable_random_urdf))
     for set_name, candidates, n, prepare in sets:
         per_object, per_scene, seg_times = [], [], []
-        for seed in tqdm(range(cfg.scene_seed, cfg.scene_seed + n), desc=f"scenes ({set_name})",
+        for seed in tqdm(range(first_seed, first_seed + n), desc=f"scenes ({set_name})",
                          disable=not progress):
             scene = generate_clutter_scene(seed, candidates, prepare=prepare)
             r = render_scene(scene)
@@ -163,7 +164,7 @@ def segmentation_iou(cfg: RegistrationBenchConfig, progress: bool = True) -> dic
         values = [r["iou"] for r in per_object]
         out[set_name] = {
             "scenes": n,
-            "seeds": [cfg.scene_seed, cfg.scene_seed + n - 1],
+            "seeds": [first_seed, first_seed + n - 1],
             "objects_scored": len(values),
             "median_iou": median(values),
             "mean_iou": float(np.mean(values)) if values else None,
@@ -178,13 +179,6 @@ def segmentation_iou(cfg: RegistrationBenchConfig, progress: bool = True) -> dic
 
 def _transfer_error(demo, result, segmenter, seed: int) -> dict:
     """Moves the object to a new pose, segments it again and transfers the stored grasp."""
-    from pydrake.math import RigidTransform, RollPitchYaw
-
-    from graspdiagram.perception.segmentation.sim_scenes import mask_iou
-    from graspdiagram.registration.grasp_from_hand import object_frame, pinch_frame, transfer_grasp
-    from graspdiagram.registration.register import segment_points_W
-    from graspdiagram.station.scene import render_tabletop
-
     rng = np.random.default_rng(seed + 7919)
     X_old = demo.X_WO
     X_new = RigidTransform(
@@ -233,15 +227,16 @@ def _group_median(rows) -> dict:
     return {k: round(float(np.median(v)), 3) for k, v in sorted(groups.items())}
 
 
-def _plot(segmentation: dict, path: Path) -> None:
-    import matplotlib
+def plot_segmentation(segmentation: dict, path: Path) -> Path | None:
+    """Bar chart of the household objects' median IoU at `path` (None when none were scored)."""
+    import matplotlib  # deferred: plots only, and pyplot costs seconds to import
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     per_object = segmentation.get("shipped_objects", {}).get("per_object_median") or {}
     if not per_object:
-        return
+        return None
     fig, ax = plt.subplots(figsize=(8, 3.5))
     names = list(per_object)
     ax.bar(range(len(names)), [per_object[n] for n in names])
@@ -251,5 +246,7 @@ def _plot(segmentation: dict, path: Path) -> None:
     ax.set_ylim(0, 1)
     ax.set_title("default segmenter, cluttered scenes (per object)")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    with replacing(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=100)
     plt.close(fig)
+    return path

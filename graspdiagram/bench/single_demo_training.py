@@ -5,18 +5,23 @@ that includes the other objects' frames as negatives:
 - single:  trained on the target's own frame only;
 - multi:   plus the other demonstrations' frames as extra negatives;
 - reptile: multi, starting from a Reptile initialisation learned on the other demonstrations.
-Averaged over seeds.
+Averaged over seeds. The set (SETS, docs/evaluation.md) gives the seeds, the target and the
+four other objects: dev trains banana against the other development objects, eval marker_red
+against four evaluation objects.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
+from graspdiagram.atomic import replacing
 from graspdiagram.bench.common import machine_info
+from graspdiagram.bench.sets import Chosen, grasp_sets
 from graspdiagram.bench.single_demo import DEMO_POSE
 from graspdiagram.learning.grasp_dataset import DatasetConfig, make_crop_set
 from graspdiagram.learning.grasp_train import TrainConfig, train_grasp_net
@@ -25,20 +30,34 @@ from graspdiagram.scenario import ObjectPlacement, Scenario
 from graspdiagram.single_demo.pipeline import SingleDemoConfig, record_demonstration
 
 CONFIGS = ("single", "multi", "reptile")
+GRASP_SETS = grasp_sets("single-demo-training")
+SETS = tuple(s.set for s in GRASP_SETS.values())
+TARGETS = {"dev": "banana", "eval": "marker_red"}
+OTHERS = 4
+VALIDATION_CROP_SEED = 10_000  # crop sampling of the validation set, apart from the training seeds
 
 
-def bench_training_curves(arm: str, target: str, others: list[str], seeds: int, iterations: int,
-                          eval_every: int = 50) -> dict:
+def set_objects(set_name: str) -> tuple[str, ...]:
+    """The target, then the first OTHERS other objects of the set."""
+    target = TARGETS[set_name]
+    return (target, *[o for o in GRASP_SETS[set_name].objects if o != target][:OTHERS])
+
+
+def bench_training_curves(base: Scenario, chosen: Chosen, iterations: int, eval_every: int = 50) -> dict:
+    """chosen.objects: the target, then the others; one curve per seed in chosen.seeds. `base`
+    gives the arm, table and Drake configs; its objects are replaced."""
+    arm = base.arm
+    target, others = chosen.objects[0], list(chosen.objects[1:])
     config = SingleDemoConfig()
     frames = {}
     for name in tqdm([target, *others], desc="demonstrations"):
-        demo = record_demonstration(Scenario(arm=arm, objects=[ObjectPlacement(name, pose=DEMO_POSE)]), name, config)
+        demo = record_demonstration(dataclasses.replace(base, objects=[ObjectPlacement(name, pose=DEMO_POSE)]), name, config)
         frames[name] = demo.hover_rgb
     target_frame, other_frames = frames[target], [frames[n] for n in others]
-    val = make_crop_set(target_frame, other_frames, DatasetConfig(positives=512, negatives=512, other_frame_share=0.5), seed=10_000)
+    val = make_crop_set(target_frame, other_frames, DatasetConfig(positives=512, negatives=512, other_frame_share=0.5), seed=VALIDATION_CROP_SEED)
     curves = {name: {"accuracy": [], "seconds": []} for name in CONFIGS}
     checkpoints = None
-    for seed in tqdm(range(seeds), desc="seeds"):
+    for seed in tqdm(chosen.seeds, desc="seeds"):
         single = make_crop_set(target_frame, [], config.dataset, seed=seed)
         multi = make_crop_set(target_frame, other_frames, config.dataset, seed=seed)
         tasks = [make_crop_set(f, [target_frame], DatasetConfig(positives=512, negatives=512), seed=seed + 1 + i)
@@ -52,7 +71,8 @@ def bench_training_curves(arm: str, target: str, others: list[str], seeds: int, 
             checkpoints = [h["iteration"] for h in result.history]
             curves[name]["accuracy"].append([h["val_accuracy"] for h in result.history])
             curves[name]["seconds"].append(result.seconds + (meta_seconds if name == "reptile" else 0.0))
-    out = {"machine": machine_info(), "arm": arm, "target": target, "others": others, "seeds": seeds,
+    out = {"set": chosen.set.as_json(), "machine": machine_info(), "arm": arm, "target": target,
+           "others": others, "seeds": len(chosen.seeds), "seed_range": [chosen.seeds.start, chosen.seeds.stop - 1],
            "iterations": iterations, "validation_crops": len(val), "checkpoints": checkpoints, "curves": {}}
     for name, c in curves.items():
         acc = np.array(c["accuracy"])
@@ -67,7 +87,7 @@ def bench_training_curves(arm: str, target: str, others: list[str], seeds: int, 
 
 
 def plot_curves(result: dict, path: str | Path) -> Path:
-    import matplotlib
+    import matplotlib  # deferred: plots only, and pyplot costs seconds to import
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -86,7 +106,7 @@ def plot_curves(result: dict, path: str | Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
+    with replacing(path, suffix=".png") as tmp:
+        fig.savefig(tmp)
     plt.close(fig)
     return path

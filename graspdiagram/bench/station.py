@@ -1,28 +1,33 @@
 """`graspdiagram bench station`: real-time factor per arm, with and without the wrist camera,
-and grasp-and-lift success over random box placements."""
+and scripted grasp-and-lift success over random placements of the set's objects (SETS)."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import DiagramBuilder
 from tqdm import tqdm
 
 from graspdiagram.bench.common import machine_info, median
+from graspdiagram.bench.sets import Chosen, grasp_sets
 from graspdiagram.control.scripted_pick import run_scripted_pick
-from graspdiagram.scenario import ObjectPlacement, Pose, RandomPlacement, Scenario
+from graspdiagram.control.waypoints import Waypoint, WaypointPlayer
+from graspdiagram.scenario import ObjectPlacement, Pose, RandomPlacement, Scenario, without_cameras
+from graspdiagram.station import ports
+from graspdiagram.station.factory import make_station
+from graspdiagram.station.simulator import make_simulator
+
+GRASP_SETS = grasp_sets("station")
+SETS = tuple(s.set for s in GRASP_SETS.values())
 
 
-def _rtf_once(arm: str, camera: bool, sim_seconds: float) -> float:
+def _rtf_once(base: Scenario, arm: str, camera: bool, sim_seconds: float) -> float:
     """Real-time factor of the station running a scripted motion (no viewer)."""
-    from pydrake.math import RigidTransform
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import DiagramBuilder
-
-    from graspdiagram.control.waypoints import Waypoint, WaypointPlayer
-    from graspdiagram.station import make_station, ports
-
-    scenario = Scenario(arm=arm, objects=[ObjectPlacement("small_box", pose=Pose([0.5, 0.0, 0.0]))])
-    scenario.camera.enabled = camera
+    scenario = dataclasses.replace(base, arm=arm, objects=[ObjectPlacement("small_box", pose=Pose([0.5, 0.0, 0.0]))])
+    if not camera:
+        scenario = without_cameras(scenario)
     station = make_station(scenario)
     builder = DiagramBuilder()
     builder.AddSystem(station)
@@ -36,32 +41,38 @@ def _rtf_once(arm: str, camera: bool, sim_seconds: float) -> float:
     builder.Connect(player.GetOutputPort(ports.EE_POSE_COMMAND), station.GetInputPort(ports.EE_POSE_COMMAND))
     builder.Connect(player.GetOutputPort(ports.GRIPPER_COMMAND), station.GetInputPort(ports.GRIPPER_COMMAND))
     diagram = builder.Build()
-    simulator = Simulator(diagram)
+    simulator = make_simulator(diagram, scenario)
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(sim_seconds)
     return sim_seconds / (time.perf_counter() - start)
 
 
-def grasp_trials(arm: str, trials: int, seed: int, progress: bool = True) -> dict:
-    """Scripted top-down picks of a box at `trials` random placements (position and yaw)."""
+def grasp_trials(base: Scenario, arm: str, trials: int, chosen: Chosen, progress: bool = True) -> dict:
+    """Scripted picks at `trials` random placements (position and yaw), trial i of object
+    i mod len(objects) with placement seed chosen.seeds[i]."""
     rows = []
     for i in tqdm(range(trials), desc=f"{arm} grasps", disable=not progress):
-        scenario = Scenario(arm=arm, objects=[ObjectPlacement("small_box")], placement=RandomPlacement(seed=seed + i))
-        scenario.camera.enabled = False
-        result = run_scripted_pick(scenario, "small_box")
-        rows.append({"seed": seed + i, **result.outcome.as_dict()})
+        name, seed = chosen.objects[i % len(chosen.objects)], chosen.seeds[i]
+        scenario = without_cameras(dataclasses.replace(
+            base, arm=arm, objects=[ObjectPlacement(name)], placement=RandomPlacement(seed=seed)))
+        result = run_scripted_pick(scenario, name)
+        rows.append({"seed": seed, "object": name, **result.outcome.as_dict()})
     successes = sum(r["success"] for r in rows)
     return {"grasp_trials": trials, "grasp_successes": successes, "grasp_success_rate": successes / max(trials, 1),
             "grasp_position_error_median": median(r["position_error"] for r in rows), "grasp_rows": rows}
 
 
-def bench_station(arms: list[str], runs: int = 3, sim_seconds: float = 4.0, trials: int = 20, seed: int = 0) -> dict:
-    out = {"machine": machine_info(), "sim_seconds_per_run": sim_seconds, "runs": runs,
-           "camera": {"width": 640, "height": 480, "fps": 10.0}}
+def bench_station(base: Scenario, arms: list[str], chosen: Chosen, runs: int = 3, sim_seconds: float = 4.0,
+                  trials: int = 20) -> dict:
+    """Each arm in `base` (the scenario's table and Drake configs), its objects replaced."""
+    wrist = base.wrist_camera
+    out = {"set": chosen.set.as_json(), "machine": machine_info(), "sim_seconds_per_run": sim_seconds,
+           "runs": runs, "camera": {"width": wrist.width, "height": wrist.height, "fps": wrist.fps} if wrist else None,
+           "objects": list(chosen.objects), "seeds": [chosen.seeds.start, chosen.seeds.stop - 1]}
     for arm in arms:
-        with_cam = [_rtf_once(arm, True, sim_seconds) for _ in tqdm(range(runs), desc=f"{arm} RTF camera")]
-        without = [_rtf_once(arm, False, sim_seconds) for _ in tqdm(range(runs), desc=f"{arm} RTF no camera")]
+        with_cam = [_rtf_once(base, arm, True, sim_seconds) for _ in tqdm(range(runs), desc=f"{arm} RTF camera")]
+        without = [_rtf_once(base, arm, False, sim_seconds) for _ in tqdm(range(runs), desc=f"{arm} RTF no camera")]
         out[arm] = {
             "real_time_factor_camera": median(with_cam),
             "real_time_factor_no_camera": median(without),
@@ -69,5 +80,5 @@ def bench_station(arms: list[str], runs: int = 3, sim_seconds: float = 4.0, tria
             "real_time_factor_no_camera_runs": without,
         }
         if trials > 0:
-            out[arm].update(grasp_trials(arm, trials, seed))
+            out[arm].update(grasp_trials(base, arm, trials, chosen))
     return out

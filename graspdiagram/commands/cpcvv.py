@@ -9,8 +9,10 @@ import argparse
 import json
 from pathlib import Path
 
+from graspdiagram.commands.options import Output, add_json_option, check_range
 from graspdiagram.data.synth_classes import GENERATOR_VERSION, GENERATOR_VERSIONS  # numpy only
-from graspdiagram.learning.cpcvv.backbones import COLOUR_DESCRIPTORS  # numpy only: torch loads lazily
+from graspdiagram.errors import GraspDiagramError
+from graspdiagram.learning.cpcvv.catalog import BACKBONE_NAMES, COLOUR_DESCRIPTORS, MAX_FREEZE
 
 
 def _group(sub, name: str, help_text: str):
@@ -82,7 +84,7 @@ def register(sub, bench_sub) -> None:
     p.add_argument("--data", required=True, type=Path)
     p.add_argument("--ways", type=int, default=15)
     p.add_argument("--weights", type=Path, default=None, help="trained folder (default: the shipped models/cpcvv)")
-    p.add_argument("--json", required=True, type=Path)
+    add_json_option(p, "the results", required=True)
     p.add_argument("--episodes", type=int, default=0, help="0: every image of every class is a query once")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--all-classes", action="store_true",
@@ -95,15 +97,16 @@ def register(sub, bench_sub) -> None:
     p.add_argument("--split", choices=("all", "train", "test"), default="all",
                    help="classes of the training default split (seed 0, 10%% test) to use")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--json", required=True, type=Path)
+    add_json_option(p, "the results", required=True)
     p.set_defaults(func=_bench_colour)
 
 
 def _data_synth(args) -> int:
     from graspdiagram.data.render import RenderConfig
-    from graspdiagram.data.synth_classes import synthesize_dataset
+    from graspdiagram.data.synthesize import synthesize_dataset
 
-    _check_positive(classes=args.classes, images=args.images, size=args.size)
+    for option in ("classes", "images", "size"):
+        check_range(option, getattr(args, option), 1)
     report = synthesize_dataset(args.out, args.classes, args.images, args.seed,
                                 RenderConfig(image_size=args.size),
                                 command=f"graspdiagram data synth --out {args.out} --classes {args.classes} "
@@ -114,9 +117,12 @@ def _data_synth(args) -> int:
 
 
 def _data_render(args) -> int:
-    from graspdiagram.data.render import RenderConfig, discover_models, render_models
+    from graspdiagram.data.model_files import discover_models
+    from graspdiagram.data.render import RenderConfig, render_models
 
-    _check_positive(images=args.images, size=args.size)
+    for option in ("images", "size"):
+        check_range(option, getattr(args, option), 1)
+    check_range("limit", args.limit, 0)
     models = discover_models(args.models)
     if args.limit:
         models = models[: args.limit]
@@ -136,24 +142,19 @@ def _print_render_report(report, out) -> int:
     return 0 if (report.rendered or report.reused) else 2
 
 
-def _check_positive(**values) -> None:
-    from graspdiagram.errors import GraspDiagramError
-
-    for name, v in values.items():
-        if v <= 0:
-            raise GraspDiagramError(f"--{name} must be positive, got {v}", f"pass --{name} 1 or more")
-
-
 def _train_cpcvv(args) -> int:
-    from graspdiagram.errors import GraspDiagramError
-    from graspdiagram.learning.cpcvv.backbones import BACKBONE_NAMES
-
     if args.backbone not in BACKBONE_NAMES:
         raise GraspDiagramError(f"unknown backbone {args.backbone!r}",
                                 f"choose --backbone from {', '.join(BACKBONE_NAMES)}")
-    if args.k < 2:
-        raise GraspDiagramError(f"--k {args.k}: CP-CVV needs at least 2 slots", "pass --k 2 or more")
+    check_range("k", args.k, 2)  # CP-CVV needs at least 2 slots
+    check_range("test-fraction", args.test_fraction, 0.0, 1.0, low_open=True, high_open=True)
+    if args.freeze is not None:
+        check_range("freeze", args.freeze, 0, MAX_FREEZE[args.backbone])
+    if args.epochs is not None:
+        check_range("epochs", args.epochs, 1)
+    from graspdiagram.atomic import write_json
     from graspdiagram.learning.cpcvv.train import TrainConfig, train_cpcvv
+    from graspdiagram.learning.cpcvv.weights import CARD_FILE
 
     cfg = TrainConfig.quick() if args.quick else TrainConfig()
     cfg.k = args.k
@@ -170,34 +171,55 @@ def _train_cpcvv(args) -> int:
     if args.epochs is not None:
         cfg.epochs = args.epochs
     card = train_cpcvv(args.data, args.out, cfg, command=_train_command(args))
+    card["test"] = _test_held_out(args.data, args.out, len(card["split"]["test_classes"]))
+    write_json(args.out / CARD_FILE, card, indent=1)
     print(json.dumps(card["validation"], indent=1))
     return 0
 
 
-def _bench_cpcvv(args) -> int:
-    from graspdiagram.atomic import write_json
+def _test_held_out(data: Path, weights: Path, n_test: int) -> dict:
+    """One-shot accuracy of the nets just trained on the split's held-out classes (bench cpcvv),
+    for the card."""
     from graspdiagram.bench.cpcvv import BenchConfig, run_bench
 
+    ways = min(15, n_test)
+    if ways < 2:
+        return {}
+    r = run_bench(data, weights, BenchConfig(ways=ways))
+    keep = ("classes", "queries", "ways", "rounds", "accuracy_single", "accuracy_soft", "accuracy_hard",
+            "accuracy_per_net", "threshold", "ms_per_query")
+    return {k: r[k] for k in keep}
+
+
+def _bench_cpcvv(args) -> int:
+    check_range("ways", args.ways, 2)
+    check_range("episodes", args.episodes, 0)
+    from graspdiagram.bench.cpcvv import BenchConfig, cpcvv_set, run_bench
+
+    out = Output(args.json)
+    out.say(cpcvv_set(args.data, args.weights, args.all_classes).announce())
     cfg = BenchConfig(ways=args.ways, episodes=args.episodes, seed=args.seed,
                       include_training_classes=args.all_classes)
     result = run_bench(args.data, args.weights, cfg)
     result["command"] = _bench_command(args)
-    write_json(args.json, result, indent=1)
     summary = {k: result.get(k) for k in ("classes", "queries", "ways", "accuracy_single",
                                       "accuracy_soft", "accuracy_hard", "ms_per_query", "ms_match_10x15")}
-    print(json.dumps(summary, indent=1))
+    out.say(json.dumps(summary, indent=1))
+    out.write(result)
     return 0
 
 
 def _bench_colour(args) -> int:
-    from graspdiagram.atomic import write_json
-    from graspdiagram.bench.colour import ColourBenchConfig, run_colour_bench
+    check_range("ways", args.ways, 2)
+    from graspdiagram.bench.colour import ColourBenchConfig, colour_set, run_colour_bench
 
+    out = Output(args.json)
+    out.say(colour_set(args.data, args.split).announce())
     result = run_colour_bench(args.data, ColourBenchConfig(ways=args.ways, seed=args.seed, split=args.split))
     result["command"] = (f"graspdiagram bench colour --data {args.data} --ways {args.ways} "
                          f"--split {args.split} --seed {args.seed} --json {args.json}")
-    write_json(args.json, result, indent=1)
-    print(json.dumps(result["accuracy_colour_only"], indent=1))
+    out.say(json.dumps(result["accuracy_colour_only"], indent=1))
+    out.write(result)
     return 0
 
 

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import time
+from pathlib import Path
+
+from graspdiagram.commands.options import Output, add_json_option, add_store_option
 
 
 def register(sub, bench_sub) -> None:
@@ -13,16 +15,16 @@ def register(sub, bench_sub) -> None:
 
     def action(name: str, help: str, func):
         parser = osub.add_parser(name, help=help)
-        parser.add_argument("--store", help="object store file (default: GRASPDIAGRAM_STORE or the data folder)")
+        add_store_option(parser)
         parser.set_defaults(func=func)
         return parser
 
     p = action("list", "one line per learned object", run_list)
-    p.add_argument("--json", action="store_true")
+    add_json_option(p, "the store's objects")
     p = action("show", "every field of one object and its demonstrations", run_show)
     p.add_argument("name", help="object name or id")
-    p.add_argument("--json", action="store_true")
-    p.add_argument("--save-images", metavar="DIR", help="write its image and mask as PNG files here")
+    add_json_option(p, "every field")
+    p.add_argument("--save-images", type=Path, metavar="DIR", help="write its image and mask as PNG files here")
     p = action("forget", "delete an object, its cached features and its demonstrations", run_forget)
     p.add_argument("name", help="object name or id")
     p = action("rename", "rename an object (its name embedding is re-encoded)", run_rename)
@@ -30,9 +32,9 @@ def register(sub, bench_sub) -> None:
     p.add_argument("new")
     p.add_argument("--keep-embedding", action="store_true", help="do not re-encode the name")
     p = action("export", "write every object and demonstration to one zip file", run_export)
-    p.add_argument("file")
+    p.add_argument("file", type=Path)
     p = action("import", "add the objects of an export file (all or nothing)", run_import)
-    p.add_argument("file")
+    p.add_argument("file", type=Path)
     p.add_argument("--replace", action="store_true", help="overwrite objects with the same names")
 
 
@@ -61,13 +63,13 @@ def run_list(args: argparse.Namespace) -> int:
         objects = store.list_objects()
         demos = store.list_demonstrations()
         rows = [_summary(o, sum(d.object_name.casefold() == o.name.casefold() for d in demos)) for o in objects]
-        if args.json:
-            print(json.dumps({"store": str(store.path), "objects": rows}, indent=1))
-            return 0
-        print(f"store {store.path}: {len(rows)} object(s)")
-        for r in rows:
-            print(f"{r['id']:>4}  {r['name']:<24} {r['method']:<12} learned {_when(r['learned_at'])}  "
-                  f"demos {r['demonstrations']}")
+        path = store.path
+    out = Output(args.json)
+    out.say(f"store {path}: {len(rows)} object(s)")
+    for r in rows:
+        out.say(f"{r['id']:>4}  {r['name']:<24} {r['method']:<12} learned {_when(r['learned_at'])}  "
+                f"demos {r['demonstrations']}")
+    out.write({"store": str(path), "objects": rows})
     return 0
 
 
@@ -88,30 +90,26 @@ def run_show(args: argparse.Namespace) -> int:
          "hover_size": list(d.hover_rgb.shape[:2])} for d in demos]
     if args.save_images:
         info["saved"] = _save_images(obj, args.save_images)
-    if args.json:
-        print(json.dumps(info, indent=1))
-        return 0
+    out = Output(args.json)
     for key, value in info.items():
         if key in ("hand_landmarks_O", "demonstration_list"):
             continue
-        print(f"{key:>18}: {value}")
+        out.say(f"{key:>18}: {value}")
     for d in info["demonstration_list"]:
-        print(f"     demonstration {d['id']}: {d['arm']}, recorded {_when(d['recorded_at'])}, "
-              f"weights {d['weights_path'] or '-'}")
+        out.say(f"     demonstration {d['id']}: {d['arm']}, recorded {_when(d['recorded_at'])}, "
+                f"weights {d['weights_path'] or '-'}")
+    out.write(info)
     return 0
 
 
-def _save_images(obj, folder: str) -> list[str]:
-    from pathlib import Path
-
+def _save_images(obj, folder: Path) -> list[str]:
+    from graspdiagram.atomic import write_bytes
     from graspdiagram.store import codecs
 
-    out = Path(folder)
-    out.mkdir(parents=True, exist_ok=True)
     stem = "".join(c if c.isalnum() else "_" for c in obj.name)
-    image, mask = out / f"{stem}_image.png", out / f"{stem}_mask.png"
-    image.write_bytes(codecs.encode_rgb_png(obj.image_rgb))
-    mask.write_bytes(codecs.encode_mask_png(obj.mask))
+    image, mask = folder / f"{stem}_image.png", folder / f"{stem}_mask.png"
+    write_bytes(image, codecs.encode_rgb_png(obj.image_rgb))
+    write_bytes(mask, codecs.encode_mask_png(obj.mask))
     return [str(image), str(mask)]
 
 

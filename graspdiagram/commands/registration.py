@@ -1,23 +1,36 @@
 """Sub-commands for registration by demonstration: hands, segment, learn, bench registration.
 
-    graspdiagram hands IMAGE [--json]
+    graspdiagram hands IMAGE [--json PATH]
     graspdiagram segment IMAGE [--depth DEPTH --intrinsics fx,fy,cx,cy] [--point X,Y ...] --out MASK.png
     graspdiagram learn NAME --object-image A --grasp-image B --depth-object D1 --depth-grasp D2
                        --intrinsics fx,fy,cx,cy [--store PATH]
     graspdiagram learn NAME --sim [--seed S] [--store PATH]      (a simulated person, shipped objects)
-    graspdiagram bench registration --json PATH
+    graspdiagram bench registration [--set dev|eval] --json PATH
+
+`--json PATH` writes the report to a file, `-` prints it on stdout (commands/options.py).
 """
 
 from __future__ import annotations
 
-import json
 import sys
+from pathlib import Path
+
+from graspdiagram.bench.sets import choose_set, registration_sets
+from graspdiagram.commands.options import (
+    Output,
+    add_json_option,
+    add_set_option,
+    add_store_option,
+    check_range,
+    parse_point,
+)
+from graspdiagram.errors import GraspDiagramError
 
 
 def register(sub, bench_sub) -> None:
     p = sub.add_parser("hands", help="find hand landmarks in a photo (MediaPipe)")
     p.add_argument("image", help="PNG or JPEG image")
-    p.add_argument("--json", action="store_true", help="print JSON instead of a summary")
+    add_json_option(p, "the landmarks of every hand found")
     p.add_argument("--mirrored", action="store_true",
                    help="the image is mirrored (selfie camera): keep MediaPipe's handedness label")
     p.set_defaults(func=_hands)
@@ -33,7 +46,7 @@ def register(sub, bench_sub) -> None:
     p.add_argument("--exclude-hand", action="store_true",
                    help="find the hand (MediaPipe) and keep its pixels out of every segment")
     _segmenter_args(p)
-    p.add_argument("--json", action="store_true", help="print the segments as JSON")
+    add_json_option(p, "the segments")
     p.set_defaults(func=_segment)
 
     p = sub.add_parser("learn", help="register a new object from two images (object alone; a hand grasping it)")
@@ -51,20 +64,23 @@ def register(sub, bench_sub) -> None:
     p.add_argument("--sim", action="store_true",
                    help="render a simulated demonstration of a shipped object NAME instead of reading files")
     p.add_argument("--seed", type=int, default=0, help="--sim: viewpoint and pose seed")
-    p.add_argument("--store", help="object store file (default: GRASPDIAGRAM_STORE or the data folder)")
+    add_store_option(p)
     p.add_argument("--replace", action="store_true", help="overwrite an object of the same name")
     _segmenter_args(p)
-    p.add_argument("--json", action="store_true", help="print what was stored as JSON")
+    add_json_option(p, "what was stored")
     p.set_defaults(func=_learn)
 
     p = bench_sub.add_parser("registration", help="registration time, grasp error and mask IoU")
-    p.add_argument("--json", required=True, help="where to write the results (a PNG plot goes beside it)")
+    add_json_option(p, "the results (a PNG plot goes beside a file)", required=True)
+    add_set_option(p, {n: s.set for n, s in registration_sets().items()})
     p.add_argument("--registrations", type=int, default=20)
-    p.add_argument("--first-seed", type=int, default=1000)
     p.add_argument("--scenes", type=int, default=50)
-    p.add_argument("--scene-seed", type=int, default=1000)
-    p.add_argument("--random-urdf-scenes", type=int, default=20,
-                   help="scenes of pybullet_data random_urdfs (external set; 0 to skip)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="first seed of the registrations and the scenes, counted from the set's first")
+    p.add_argument("--random-urdf-scenes", type=int, default=None,
+                   help="scenes of pybullet_data random_urdfs (evaluation data: eval only; default 20 "
+                        "with --set eval, 0 to skip)")
+    p.add_argument("--plot", type=Path, help="PNG of the per-object IoU (default: beside the JSON file)")
     p.set_defaults(func=_bench)
 
 
@@ -111,30 +127,16 @@ def _hands(args) -> int:
     best = entry(hands[0])
     payload = {"image": str(args.image), "width": int(rgb.shape[1]), "height": int(rgb.shape[0]),
                **best, "hands": [entry(h) for h in hands]}
-    if args.json:
-        print(json.dumps(payload, indent=2))
-    else:
-        for i, h in enumerate(payload["hands"]):
-            wrist = h["landmarks"][0]
-            print(f"hand {i}: {h['handedness']} (score {h['score']:.2f}), 21 landmarks, "
-                  f"wrist at ({wrist['x']:.0f}, {wrist['y']:.0f}) px")
+    out = Output(args.json)
+    for i, h in enumerate(payload["hands"]):
+        wrist = h["landmarks"][0]
+        out.say(f"hand {i}: {h['handedness']} (score {h['score']:.2f}), 21 landmarks, "
+                f"wrist at ({wrist['x']:.0f}, {wrist['y']:.0f}) px")
+    out.write(payload, indent=2)
     return 0
 
 
 # ---- segment ------------------------------------------------------------------------------
-
-
-def _parse_points(texts):
-    from graspdiagram.errors import PerceptionError
-
-    points = []
-    for t in texts:
-        try:
-            x, y = (float(v) for v in t.split(","))
-        except ValueError:
-            raise PerceptionError(f"cannot read the point '{t}'", "give --point X,Y in pixels") from None
-        points.append((x, y))
-    return points
 
 
 def _segment(args) -> int:
@@ -143,6 +145,8 @@ def _segment(args) -> int:
     from graspdiagram.errors import PerceptionError
     from graspdiagram.registration.files import parse_intrinsics, read_depth, read_rgb, write_png_atomic
 
+    points = [parse_point(t) for t in args.point] or None
+    check_range("depth-scale", args.depth_scale, 0, low_open=True)
     rgb = read_rgb(args.image)
     depth = intrinsics = None
     if args.depth:
@@ -150,7 +154,12 @@ def _segment(args) -> int:
         intrinsics = parse_intrinsics(args.intrinsics, rgb.shape[1], rgb.shape[0])
         if intrinsics is None:
             raise PerceptionError("--depth needs --intrinsics", "give --intrinsics fx,fy,cx,cy (pixels)")
-    points = _parse_points(args.point) or None
+    if points is not None:
+        height, width = rgb.shape[:2]
+        outside = [t for t, (x, y) in zip(args.point, points) if x >= width or y >= height]
+        if outside:
+            raise PerceptionError(f"the point(s) {', '.join(outside)} lie outside the {width}x{height} image",
+                                  f"give --point X,Y with X below {width} and Y below {height}")
     exclude = None
     if args.exclude_hand:
         from graspdiagram.perception.hands.hand_mask import hand_mask_from_landmarks
@@ -191,13 +200,12 @@ def _segment(args) -> int:
         }
         for k, s in enumerate(segments, start=1)
     ]
-    if args.json:
-        print(json.dumps({"out": args.out, "segmenter": segmenter.name, "segments": rows}, indent=2))
-    else:
-        print(f"{len(rows)} segment(s) ({segmenter.name}) -> {args.out}")
-        for r in rows:
-            print(f"  label {r['label']}: {r['area_px']} px, bbox {r['bbox']}, "
-                  f"axis {r['principal_axis_rad']:+.2f} rad")
+    out = Output(args.json)
+    out.say(f"{len(rows)} segment(s) ({segmenter.name}) -> {args.out}")
+    for r in rows:
+        out.say(f"  label {r['label']}: {r['area_px']} px, bbox {r['bbox']}, "
+                f"axis {r['principal_axis_rad']:+.2f} rad")
+    out.write({"out": args.out, "segmenter": segmenter.name, "segments": rows}, indent=2)
     return 0
 
 
@@ -207,6 +215,7 @@ def _segment(args) -> int:
 def _learn(args) -> int:
     from graspdiagram.store import ObjectStore
 
+    check_range("depth-scale", args.depth_scale, 0, low_open=True)
     if args.sim:
         inputs = _sim_inputs(args)
     else:
@@ -234,12 +243,11 @@ def _learn(args) -> int:
         "handedness": learned.extra.get("handedness"),
         "timings_s": {k: round(v, 4) for k, v in result.timings.items()},
     }
-    if args.json:
-        print(json.dumps(summary, indent=2))
-    else:
-        print(f"learned '{learned.name}' (id {learned.id}) in {path}: mask {summary['mask_px']} px, "
-              f"grasp at {summary['grasp_xyz_O']} m in O, width {summary['grasp_width_m']} m, "
-              f"{result.timings['total']:.2f} s")
+    out = Output(args.json)
+    out.say(f"learned '{learned.name}' (id {learned.id}) in {path}: mask {summary['mask_px']} px, "
+            f"grasp at {summary['grasp_xyz_O']} m in O, width {summary['grasp_width_m']} m, "
+            f"{result.timings['total']:.2f} s")
+    out.write(summary, indent=2)
     return 0
 
 
@@ -280,9 +288,9 @@ def _sim_inputs(args) -> dict:
     import numpy as np
     from pydrake.math import RigidTransform, RollPitchYaw
 
-    from graspdiagram.registration.sim_demo import simulate_demonstration
+    from graspdiagram.simulated.demonstration import simulate_demonstration
     from graspdiagram.station.objects import object_info
-    from graspdiagram.station.scene import look_at
+    from graspdiagram.geometry import look_at
 
     info = object_info(args.name)  # a clear error for names that are no shipped object
     rng = np.random.default_rng(args.seed)
@@ -301,20 +309,40 @@ def _sim_inputs(args) -> dict:
 
 
 def _bench(args) -> int:
-    from graspdiagram.bench.registration import RegistrationBenchConfig, bench_registration
+    from graspdiagram.bench.registration import (
+        RANDOM_URDF_SCENES,
+        REGISTRATION_SETS,
+        RegistrationBenchConfig,
+        bench_registration,
+        plot_segmentation,
+    )
 
-    cfg = RegistrationBenchConfig(
-        registrations=args.registrations, first_seed=args.first_seed, scenes=args.scenes,
-        scene_seed=args.scene_seed, random_urdf_scenes=args.random_urdf_scenes)
-    payload = bench_registration(cfg, args.json)
+    check_range("registrations", args.registrations, 1)
+    check_range("scenes", args.scenes, 1)
+    urdf_scenes = RANDOM_URDF_SCENES[args.set] if args.random_urdf_scenes is None else args.random_urdf_scenes
+    check_range("random-urdf-scenes", urdf_scenes, 0)
+    if urdf_scenes and args.set != "eval":
+        raise GraspDiagramError(
+            f"--random-urdf-scenes {urdf_scenes} with --set {args.set}: random_urdfs are evaluation data",
+            "leave --random-urdf-scenes out (dev scores household scenes only), or pass --set eval")
+    chosen = choose_set(REGISTRATION_SETS, args.set, args.seed, max(args.registrations, args.scenes, urdf_scenes))
+    cfg = RegistrationBenchConfig(registrations=args.registrations, scenes=args.scenes,
+                                  random_urdf_scenes=urdf_scenes)
+    out = Output(args.json)
+    out.say(chosen.set.announce())
+    payload = bench_registration(cfg, chosen)
     reg, seg = payload["registration"], payload["segmentation"]
-    print(f"registration: {reg['succeeded']}/{reg['n']} ok, median {reg['median_s']:.3f} s "
-          f"({reg['median_with_mediapipe_s']:.3f} s with a MediaPipe pass, "
-          f"{reg['median_with_mediapipe_cpu_s']:.3f} s CPU; goal < 0.5 s; load average "
-          f"{reg['load_average_1min_before_after'][0]:.1f}); "
-          f"grasp transfer error median {reg['transfer_position_error_m']['median'] * 100:.2f} cm")
+    out.say(f"registration (the simulator's true hand landmarks): {reg['succeeded']}/{reg['n']} ok, "
+            f"median {reg['median_s']:.3f} s "
+            f"({reg['median_with_mediapipe_s']:.3f} s with a MediaPipe pass, "
+            f"{reg['median_with_mediapipe_cpu_s']:.3f} s CPU; goal < 0.5 s; load average "
+            f"{reg['load_average_1min_before_after'][0]:.1f}); "
+            f"grasp transfer error median {reg['transfer_position_error_m']['median'] * 100:.2f} cm")
     for name, s in seg.items():
-        print(f"segmentation ({name}): median IoU {s['median_iou']:.3f} over {s['objects_scored']} "
-              f"objects in {s['scenes']} scenes; {s['fraction_iou_ge_0.9']:.0%} at >= 0.9")
-    print(f"wrote {args.json}")
+        out.say(f"segmentation ({name}): median IoU {s['median_iou']:.3f}, mean {s['mean_iou']:.3f} over "
+                f"{s['objects_scored']} objects in {s['scenes']} scenes; {s['fraction_iou_ge_0.9']:.0%} at >= 0.9")
+    plot = args.plot or out.beside(".png")
+    if plot is not None and plot_segmentation(seg, plot) is not None:
+        out.say(f"wrote {plot}")
+    out.write(payload)
     return 0

@@ -4,6 +4,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from graspdiagram.bench.sets import grasp_sets
+from graspdiagram.commands.options import (
+    Output,
+    add_arm_option,
+    add_json_option,
+    add_scenario_option,
+    add_set_option,
+    add_store_option,
+    check_range,
+)
 from graspdiagram.errors import GraspDiagramError
 
 METHODS = ("single-demo", "imitation")
@@ -12,39 +22,48 @@ METHODS = ("single-demo", "imitation")
 def register(sub, bench_sub) -> None:
     demo = sub.add_parser("demo", help="demonstrate once, learn, and grasp the object where it moves (simulation)")
     demo.add_argument("--method", choices=METHODS, default="single-demo")
-    demo.add_argument("--arm", choices=["panda", "gen3"], default="panda")
+    add_arm_option(demo)  # default: the scenario's arm (panda without a scenario)
+    add_scenario_option(demo)
     demo.add_argument("--object", default="mug", help="shipped object name or model path (default mug)")
     demo.add_argument("--attempts", type=int, default=3, help="grasps after training, object moved each time")
     demo.add_argument("--operator", choices=["scripted", "meshcat"], default="scripted",
                       help="who demonstrates: a scripted operator, or you with meshcat sliders")
     demo.add_argument("--iterations", type=int, default=2000, help="training iterations from scratch (halved after a Reptile init)")
-    demo.add_argument("--store", type=Path, help="object store (default: GRASPDIAGRAM_STORE or ~/.local/share/graspdiagram/objects.db)")
+    add_store_option(demo)
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--headless", action="store_true", help="no meshcat; run as fast as possible")
-    demo.add_argument("--json", type=Path, help="write the demonstration, training and attempt results here")
+    add_json_option(demo, "the demonstration, training and attempt results")
     demo.set_defaults(func=run_demo)
 
     bench = bench_sub.add_parser("single-demo", help="demonstrate several objects once each, then randomized grasps")
-    bench.add_argument("--arm", choices=["panda", "gen3"], required=True)
+    add_arm_option(bench, required=True)
+    add_scenario_option(bench, "the default scenario; its arm is replaced by --arm")
+    add_set_option(bench, {n: s.set for n, s in grasp_sets("single-demo").items()})
     bench.add_argument("--trials", type=int, default=50)
-    bench.add_argument("--seed", type=int, default=0)
-    bench.add_argument("--objects", nargs="+", help="objects to demonstrate (default: five shipped ones)")
+    bench.add_argument("--seed", type=int, default=0, help="first seed, counted from the set's first")
+    bench.add_argument("--objects", nargs="+", help="objects to demonstrate (default: the set's; makes the set external)")
     bench.add_argument("--iterations", type=int, default=2000)
-    bench.add_argument("--json", type=Path, required=True)
+    add_json_option(bench, "the results", required=True)
     bench.set_defaults(func=run_bench)
 
     curves = bench_sub.add_parser("single-demo-training", help="validation accuracy over training: single vs multi vs Reptile (paper Fig. 6)")
-    curves.add_argument("--arm", choices=["panda", "gen3"], default="panda")
-    curves.add_argument("--target", default="marker_red", help="the object whose network is trained")
-    curves.add_argument("--others", nargs="+", default=["small_box", "mug", "screwdriver", "toy_car"])
-    curves.add_argument("--seeds", type=int, default=3)
+    add_arm_option(curves)  # default: the scenario's arm (panda without a scenario)
+    add_scenario_option(curves)
+    add_set_option(curves, {n: s.set for n, s in grasp_sets("single-demo-training").items()})
+    curves.add_argument("--target", help="the object whose network is trained (default: the set's; "
+                                         "with --others, makes the set external)")
+    curves.add_argument("--others", nargs="+", help="the other demonstrations (default: four of the set's)")
+    curves.add_argument("--seeds", type=int, default=3, help="how many seeds to average over")
+    curves.add_argument("--seed", type=int, default=0, help="first seed, counted from the set's first")
     curves.add_argument("--iterations", type=int, default=1000)
-    curves.add_argument("--json", type=Path, required=True)
-    curves.add_argument("--plot", type=Path, help="PNG of the curves (default: beside the JSON)")
+    add_json_option(curves, "the curves", required=True)
+    curves.add_argument("--plot", type=Path, help="PNG of the curves (default: beside the JSON file)")
     curves.set_defaults(func=run_curves)
 
 
 def run_demo(args) -> int:
+    check_range("attempts", args.attempts, 0)
+    check_range("iterations", args.iterations, 1)
     if args.method == "imitation":
         raise GraspDiagramError(
             "the imitation demo (voice, CP-CVV matching, grasp transfer) is not assembled yet",
@@ -53,32 +72,51 @@ def run_demo(args) -> int:
         )
     from graspdiagram.single_demo.session import run_single_demo_session
 
-    return run_single_demo_session(args)
+    out = Output(args.json)
+    out.write(run_single_demo_session(args, out.say))
+    return 0
 
 
 def run_bench(args) -> int:
-    from graspdiagram.atomic import write_json
-    from graspdiagram.bench.single_demo import bench_single_demo
+    check_range("trials", args.trials, 1)
+    check_range("iterations", args.iterations, 1)
+    from graspdiagram.bench.sets import choose_set
+    from graspdiagram.bench.single_demo import GRASP_SETS, bench_single_demo
+    from graspdiagram.scenario import scenario_from
 
-    result = bench_single_demo(args.arm, args.trials, args.seed, args.objects, args.iterations)
-    write_json(args.json, result)
-    print(f"{args.arm}: {result['successes']}/{result['trials']} grasps ({100 * result['success_rate']:.0f}%), "
-          f"training median {result['train_seconds_median']:.0f} s, frame {result['frame_ms_median']:.1f} ms")
+    n_objects = len(args.objects or GRASP_SETS[args.set].objects)  # object k trains with seed k
+    chosen = choose_set(GRASP_SETS, args.set, args.seed, n_objects, args.objects)
+    out = Output(args.json)
+    out.say(chosen.set.announce())
+    result = bench_single_demo(scenario_from(args.scenario, args.arm), args.trials, chosen, args.iterations)
+    out.say(f"{args.arm}: {result['successes']}/{result['trials']} grasps ({100 * result['success_rate']:.0f}%), "
+            f"training median {result['train_seconds_median']:.0f} s, frame {result['frame_ms_median']:.1f} ms")
     for reason, count in result["failures"].items():
-        print(f"  {count} x {reason}")
-    print(f"wrote {args.json}")
+        out.say(f"  {count} x {reason}")
+    out.write(result)
     return 0
 
 
 def run_curves(args) -> int:
-    from graspdiagram.atomic import write_json
-    from graspdiagram.bench.single_demo_training import bench_training_curves, plot_curves
+    check_range("seeds", args.seeds, 1)
+    check_range("iterations", args.iterations, 50)  # the curves are sampled every 50 batches
+    from graspdiagram.bench.sets import choose_set
+    from graspdiagram.bench.single_demo_training import GRASP_SETS, bench_training_curves, plot_curves, set_objects
+    from graspdiagram.scenario import scenario_from
 
-    result = bench_training_curves(args.arm, args.target, args.others, args.seeds, args.iterations)
-    write_json(args.json, result)
-    plot = args.plot or args.json.with_suffix(".png")
-    plot_curves(result, plot)
+    default = set_objects(args.set)
+    user = None
+    if args.target or args.others:
+        user = (args.target or default[0], *(args.others or default[1:]))
+    chosen = choose_set(GRASP_SETS, args.set, args.seed, args.seeds, user, set_objects=default)
+    out = Output(args.json)
+    out.say(chosen.set.announce())
+    result = bench_training_curves(scenario_from(args.scenario, args.arm), chosen, args.iterations)
     for name, curve in result["curves"].items():
-        print(f"{name:8s} final validation accuracy {curve['accuracy_mean'][-1]:.3f}")
-    print(f"wrote {args.json} and {plot}")
+        out.say(f"{name:8s} final validation accuracy {curve['accuracy_mean'][-1]:.3f}")
+    plot = args.plot or out.beside(".png")
+    if plot is not None:
+        plot_curves(result, plot)
+        out.say(f"wrote {plot}")
+    out.write(result)
     return 0

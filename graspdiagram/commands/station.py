@@ -5,25 +5,37 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from graspdiagram.bench.sets import grasp_sets
+from graspdiagram.commands.options import (
+    Output,
+    add_arm_option,
+    add_json_option,
+    add_scenario_option,
+    add_set_option,
+    check_range,
+)
 from graspdiagram.paths import REPO_DIR
 
 
 def register(sub, bench_sub) -> None:
     sim = sub.add_parser("sim", help="simulate the station with a short scripted motion")
-    sim.add_argument("--arm", choices=["panda", "gen3"], help="override the scenario's arm")
+    add_arm_option(sim)
     sim.add_argument("--scenario", type=Path, help="scenario YAML (default: diagrams/<arm>_tabletop.yaml)")
     sim.add_argument("--duration", type=float, default=6.0, help="simulated seconds (default 6)")
     sim.add_argument("--headless", action="store_true", help="no meshcat; run as fast as possible")
-    sim.add_argument("--json", type=Path, help="write arm, real_time_factor and port names here")
+    add_json_option(sim, "arm, real_time_factor and port names")
     sim.set_defaults(func=run_sim)
 
     bench = bench_sub.add_parser("station", help="real-time factor per arm, camera on/off; grasp trials")
-    bench.add_argument("--json", type=Path, required=True)
-    bench.add_argument("--arms", nargs="+", default=["panda", "gen3"], choices=["panda", "gen3"])
+    add_json_option(bench, "the results", required=True)
+    add_arm_option(bench, several=True)
+    add_set_option(bench, {n: s.set for n, s in grasp_sets("station").items()})
+    add_scenario_option(bench, "the default scenario; its arm is replaced by each --arm")
     bench.add_argument("--runs", type=int, default=3, help="runs per configuration (median reported)")
     bench.add_argument("--seconds", type=float, default=4.0, help="simulated seconds per run")
-    bench.add_argument("--grasp-trials", type=int, default=20, help="random box picks per arm (0: skip)")
-    bench.add_argument("--seed", type=int, default=0)
+    bench.add_argument("--grasp-trials", type=int, default=20, help="random picks per arm (0: skip)")
+    bench.add_argument("--seed", type=int, default=0, help="first trial seed, counted from the set's first")
+    bench.add_argument("--objects", nargs="+", help="objects to pick in turn (default: the set's; makes the set external)")
     bench.set_defaults(func=run_bench)
 
 
@@ -32,14 +44,16 @@ def run_sim(args) -> int:
 
     from pydrake.geometry import StartMeshcat
     from pydrake.math import RigidTransform
-    from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
 
-    from graspdiagram.atomic import write_json
     from graspdiagram.control.waypoints import Waypoint, WaypointPlayer
     from graspdiagram.scenario import load_scenario
-    from graspdiagram.station import make_station, ports
+    from graspdiagram.station import ports
+    from graspdiagram.station.factory import make_station
+    from graspdiagram.station.simulator import make_simulator
 
+    check_range("duration", args.duration, 0, low_open=True)
+    out = Output(args.json)
     path = args.scenario or REPO_DIR / "diagrams" / f"{args.arm or 'panda'}_tabletop.yaml"
     scenario = load_scenario(path)
     if args.arm:
@@ -47,7 +61,7 @@ def run_sim(args) -> int:
     meshcat = None
     if not args.headless:
         meshcat = StartMeshcat()
-        print(f"meshcat: {meshcat.web_url()}", flush=True)
+        out.say(f"meshcat: {meshcat.web_url()}")
     station = make_station(scenario, meshcat=meshcat)
     builder = DiagramBuilder()
     builder.AddSystem(station)
@@ -62,9 +76,8 @@ def run_sim(args) -> int:
     builder.Connect(player.GetOutputPort(ports.EE_POSE_COMMAND), station.GetInputPort(ports.EE_POSE_COMMAND))
     builder.Connect(player.GetOutputPort(ports.GRIPPER_COMMAND), station.GetInputPort(ports.GRIPPER_COMMAND))
     diagram = builder.Build()
-    simulator = Simulator(diagram)
+    simulator = make_simulator(diagram, scenario, watched=meshcat is not None)
     if meshcat is not None:
-        simulator.set_target_realtime_rate(1.0)
         meshcat.StartRecording()
     simulator.Initialize()
     start = time.perf_counter()
@@ -85,9 +98,8 @@ def run_sim(args) -> int:
         "final_ee_position": station.GetOutputPort(ports.EE_POSE).Eval(context).translation(),
         "gripper_state": station.GetOutputPort(ports.GRIPPER_STATE).Eval(context),
     }
-    print(f"{scenario.arm}: simulated {args.duration:.1f} s in {wall:.1f} s (real-time factor {rtf:.2f})")
-    if args.json:
-        write_json(args.json, result)
+    out.say(f"{scenario.arm}: simulated {args.duration:.1f} s in {wall:.1f} s (real-time factor {rtf:.2f})")
+    out.write(result)
     if meshcat is not None:
         meshcat.StopRecording()
         meshcat.PublishRecording()
@@ -97,16 +109,23 @@ def run_sim(args) -> int:
 
 
 def run_bench(args) -> int:
-    from graspdiagram.atomic import write_json
-    from graspdiagram.bench.station import bench_station
+    check_range("runs", args.runs, 1)
+    check_range("seconds", args.seconds, 0, low_open=True)
+    check_range("grasp-trials", args.grasp_trials, 0)
+    from graspdiagram.bench.sets import choose_set
+    from graspdiagram.bench.station import GRASP_SETS, bench_station
+    from graspdiagram.scenario import scenario_from
 
-    result = bench_station(args.arms, args.runs, args.seconds, args.grasp_trials, args.seed)
-    write_json(args.json, result)
+    chosen = choose_set(GRASP_SETS, args.set, args.seed, args.grasp_trials, args.objects)
+    out = Output(args.json)
+    out.say(chosen.set.announce())
+    base = scenario_from(args.scenario)
+    result = bench_station(base, args.arms, chosen, args.runs, args.seconds, args.grasp_trials)
     for arm in args.arms:
         r = result[arm]
         line = f"{arm}: RTF camera {r['real_time_factor_camera']:.2f}, no camera {r['real_time_factor_no_camera']:.2f}"
         if "grasp_successes" in r:
             line += f", grasps {r['grasp_successes']}/{r['grasp_trials']}"
-        print(line)
-    print(f"wrote {args.json}")
+        out.say(line)
+    out.write(result)
     return 0

@@ -7,15 +7,17 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from graspdiagram.control.waypoints import WaypointPlayer, nearest_grasp_flip, pick_waypoints
 from graspdiagram.errors import GraspDiagramError
-from graspdiagram.scenario import Scenario, model_of_instance
-from graspdiagram.station import make_station, ports
+from graspdiagram.scenario import Scenario
+from graspdiagram.station import ports
+from graspdiagram.station.factory import make_station
 from graspdiagram.station.grasp_check import GraspOutcome, GraspRecorder, judge_grasp
 from graspdiagram.station.objects import object_info
+from graspdiagram.station.placement import model_of_instance
+from graspdiagram.station.simulator import make_simulator
 
 
 @dataclass
@@ -54,7 +56,7 @@ def run_scripted_pick(
     builder.Connect(player.GetOutputPort(ports.EE_POSE_COMMAND), station.GetInputPort(ports.EE_POSE_COMMAND))
     builder.Connect(player.GetOutputPort(ports.GRIPPER_COMMAND), station.GetInputPort(ports.GRIPPER_COMMAND))
     diagram = builder.Build()
-    simulator = Simulator(diagram)
+    simulator = make_simulator(diagram, scenario)
     context = simulator.get_mutable_context()
     station_context = station.GetMyContextFromRoot(context)
     simulator.Initialize()

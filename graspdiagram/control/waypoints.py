@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from graspdiagram.station import ports
@@ -100,8 +100,6 @@ def pick_waypoints(
 def nearest_grasp_flip(X_WG: RigidTransform, X_WG_reference: RigidTransform) -> RigidTransform:
     """X_WG or X_WG turned half a turn about its approach axis, whichever is nearer in
     orientation to X_WG_reference (a parallel gripper grasps the same both ways)."""
-    from pydrake.math import RotationMatrix
-
     flipped = RigidTransform(X_WG.rotation().multiply(RotationMatrix.MakeZRotation(np.pi)), X_WG.translation())
 
     def angle(X):

@@ -14,6 +14,7 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from graspdiagram.errors import ModelFileError
@@ -91,8 +92,6 @@ def split_classes(names: list[str], test_fraction: float = 0.1, seed: int = 0) -
 
 def load_pair(image_path: Path, mask_path: Path) -> tuple[np.ndarray, np.ndarray]:
     """RGB uint8 (H, W, 3) and a bool mask (H, W); a mask of another size is resized to fit."""
-    import cv2
-
     bgr = cv2.imread(str(image_path), cv2.IMREAD_COLOR)
     m = cv2.imread(str(mask_path), cv2.IMREAD_GRAYSCALE)
     if bgr is None or m is None:
@@ -125,8 +124,6 @@ def complete_class_dir(folder: Path, n_images: int) -> bool:
 
 def write_fss_class(folder: Path, images: list[tuple[np.ndarray, np.ndarray]], jpeg_quality: int = 92) -> None:
     """Writes 1.jpg/1.png ... into folder, all at once: built in a hidden sibling, then renamed."""
-    import cv2
-
     folder = Path(folder)
     tmp = folder.parent / f".partial-{folder.name}"
     shutil.rmtree(tmp, ignore_errors=True)

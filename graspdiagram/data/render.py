@@ -8,31 +8,53 @@ the body pose, evaluate one sensor's colour and label images. The mask comes fro
 image; the background is composited afterwards from the mask, so backgrounds cost nothing to
 vary and the mask stays exact.
 
-Model folders are first mirrored into a temp folder (symlinks), with <collision> elements
-dropped from URDF/SDF (rendering needs none, and unsupported collision meshes would stop the
-parser) and normals added to OBJs that lack them (Drake refuses those).
+The models come from model_files.discover_models (or a generator); each batch loads them from
+a loadable copy of their folders (model_mirror.py).
 """
 
 from __future__ import annotations
 
-import os
-import re
 import shutil
 import tempfile
 import time
-import xml.etree.ElementTree as ET
 import zlib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import cv2
 import numpy as np
+from pydrake.geometry import (
+    Box,
+    Capsule,
+    ClippingRange,
+    ColorRenderCamera,
+    Convex,
+    Cylinder,
+    DepthRange,
+    DepthRenderCamera,
+    Ellipsoid,
+    LightParameter,
+    MakeRenderEngineVtk,
+    Mesh,
+    RenderCameraCore,
+    RenderEngineVtkParams,
+    RenderLabel,
+    Rgba,
+    Sphere,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.multibody.tree import SpatialInertia, UnitInertia
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.sensors import CameraInfo, RgbdSensor
+from tqdm import tqdm
 
-from graspdiagram.data.fss import write_fss_class, complete_class_dir
-from graspdiagram.atomic import write_json, write_text
-from graspdiagram.data.meshes import add_obj_normals
+from graspdiagram.atomic import write_json
+from graspdiagram.data.fss import complete_class_dir, write_fss_class
+from graspdiagram.data.model_files import ModelSource
+from graspdiagram.data.model_mirror import mirror_models
 from graspdiagram.errors import ModelFileError
-
-MODEL_SUFFIXES = (".urdf", ".sdf", ".obj")
 
 
 @dataclass
@@ -53,115 +75,11 @@ class RenderConfig:
 
 
 @dataclass
-class ModelSource:
-    name: str  # class name in the output
-    path: Path  # the URDF / SDF / OBJ file
-
-
-@dataclass
 class RenderReport:
     rendered: list[str] = field(default_factory=list)
     skipped: dict[str, str] = field(default_factory=dict)  # name -> reason
     reused: list[str] = field(default_factory=list)  # complete folders found and kept
     seconds: float = 0.0
-
-
-# ----------------------------------------------------------------------------- discovery
-
-
-def discover_models(root: Path) -> list[ModelSource]:
-    """Every URDF/SDF under root, plus loose OBJs (ones in folders holding no URDF/SDF).
-
-    Class names are file stems, made unique with the parent folder when stems repeat.
-    """
-    root = Path(root)
-    if not root.is_dir():
-        raise ModelFileError(f"model folder {root} does not exist",
-                             "pass --models a folder of .urdf, .sdf or .obj files")
-    described = [p for p in sorted(root.rglob("*")) if p.suffix.lower() in (".urdf", ".sdf")]
-    described_dirs = {p.parent for p in described}
-    loose = [p for p in sorted(root.rglob("*.obj")) if p.parent not in described_dirs]
-    files = [p for p in described + loose if not any(part.startswith(".") for part in p.relative_to(root).parts)]
-    if not files:
-        raise ModelFileError(f"no .urdf, .sdf or .obj files under {root}",
-                             "point --models at a folder that holds object model files")
-    stems: dict[str, int] = {}
-    for p in files:
-        stems[p.stem] = stems.get(p.stem, 0) + 1
-    out = []
-    for p in files:
-        name = p.stem if stems[p.stem] == 1 else f"{p.parent.name}_{p.stem}"
-        out.append(ModelSource(_safe_name(name), p))
-    names = [m.name for m in out]
-    if len(set(names)) != len(names):
-        raise ModelFileError(f"model names under {root} collide after renaming",
-                             "give the model files distinct names")
-    return out
-
-
-def _safe_name(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("._") or "model"
-
-
-def mirror_models(root: Path, models: list[ModelSource], dest: Path) -> list[ModelSource]:
-    """Symlink tree of root in dest, rewriting what Drake cannot load as is (see module doc)."""
-    root, dest = Path(root).resolve(), Path(dest)
-    # Mirror only the top-level folders that hold the chosen models (all of root for models
-    # lying directly in it): meshes are found beside or below their model, or in its package.
-    tops = {Path(m.path).resolve().relative_to(root).parts[0] for m in models}
-    if any((root / t).is_file() for t in tops):
-        sources = root.rglob("*")
-    else:
-        sources = (p for t in sorted(tops) for p in (root / t).rglob("*"))
-    for src in sources:
-        if src.is_dir() or any(part.startswith(".") for part in src.relative_to(root).parts):
-            continue
-        dst = dest / src.relative_to(root)
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        suffix = src.suffix.lower()
-        if suffix == ".obj" and not _obj_has_normals(src):
-            add_obj_normals(src, dst)
-        elif suffix in (".urdf", ".sdf"):
-            _write_without_collisions(src, dst)
-        else:
-            os.symlink(src, dst)
-    out = []
-    for m in models:
-        p = dest / Path(m.path).resolve().relative_to(root)
-        if p.suffix.lower() == ".obj":  # wrap a bare mesh in a one-link SDFormat model
-            sdf = p.with_name(f".{p.stem}.wrap.sdf")
-            write_text(sdf, (
-                '<?xml version="1.0"?>\n<sdf version="1.9"><model name="{0}"><link name="body">'
-                '<visual name="v"><geometry><mesh><uri>{1}</uri></mesh></geometry></visual>'
-                "</link></model></sdf>\n").format(m.name, p.name))
-            p = sdf
-        out.append(ModelSource(m.name, p))
-    return out
-
-
-def _obj_has_normals(path: Path) -> bool:
-    with open(path, "rb") as fh:
-        return any(line.startswith(b"vn ") for line in fh)
-
-
-def _write_without_collisions(src: Path, dst: Path) -> None:
-    try:
-        # Keep the file's own namespace prefixes: Drake reads its extensions by the literal
-        # prefix ("drake:capsule"), and ElementTree would otherwise write them as "ns0:".
-        for _, (prefix, uri) in ET.iterparse(src, events=("start-ns",)):
-            try:
-                ET.register_namespace(prefix, uri)
-            except ValueError:  # a reserved prefix (ns0, ...): ElementTree's own names do
-                pass
-        tree = ET.parse(src)
-    except ET.ParseError:
-        os.symlink(src, dst)  # let Drake's parser report the problem
-        return
-    for parent in tree.iter():
-        for child in list(parent):
-            if child.tag == "collision":
-                parent.remove(child)
-    tree.write(dst, encoding="utf-8", xml_declaration=True)
 
 
 # ----------------------------------------------------------------------------- lighting
@@ -181,9 +99,6 @@ LIGHT_RIGS: list[list[dict]] = [
 
 
 def _vtk_params(rig: list[dict]):
-    from pydrake.geometry import LightParameter, RenderEngineVtkParams
-    from pydrake.geometry import Rgba
-
     params = RenderEngineVtkParams()
     params.default_clear_color = [0.5, 0.5, 0.5]
     lights = []
@@ -204,15 +119,6 @@ class SceneBatch:
     """A diagram holding several models and one movable camera with several light rigs."""
 
     def __init__(self, models: list[ModelSource], config: RenderConfig, package_root: Path | None):
-        from pydrake.geometry import (ClippingRange, ColorRenderCamera, DepthRange,
-                                      DepthRenderCamera, MakeRenderEngineVtk, RenderCameraCore)
-        from pydrake.math import RigidTransform
-        from pydrake.multibody.parsing import Parser
-        from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-        from pydrake.multibody.tree import SpatialInertia, UnitInertia
-        from pydrake.systems.framework import DiagramBuilder
-        from pydrake.systems.sensors import CameraInfo, RgbdSensor
-
         self.config = config
         self.models = models
         builder = DiagramBuilder()
@@ -290,8 +196,6 @@ class SceneBatch:
 
     @staticmethod
     def _model_points(plant, ctx, inspector, instances) -> np.ndarray:
-        from pydrake.geometry import Box, Capsule, Convex, Cylinder, Ellipsoid, Mesh, Sphere
-
         pts = []
         for mi in instances:
             for bi in plant.GetBodyIndices(mi):
@@ -325,8 +229,6 @@ class SceneBatch:
 
     def camera_pose(self, i: int, rng: np.random.Generator):
         """A random view of model i: orbit, distance, roll, and which side it lies on."""
-        from pydrake.math import RigidTransform, RotationMatrix
-
         cfg = self.config
         fov = np.radians(cfg.fov_y_deg)
         # The object "lies" on a random side: rotate the camera's orbit instead of the object.
@@ -360,8 +262,6 @@ class SceneBatch:
 
     def render(self, i: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """RGB (H, W, 3) uint8 against the clear colour, and the object mask (H, W) bool."""
-        from pydrake.geometry import RenderLabel
-
         X_WC = self.camera_pose(i, rng)
         self.plant.SetFloatingBaseBodyPoseInWorldFrame(self.plant_context, self.camera_body, X_WC)
         k = int(rng.integers(len(self.sensors)))
@@ -377,8 +277,6 @@ class SceneBatch:
 
 def random_background(rng: np.random.Generator, size: int) -> np.ndarray:
     """Plain, gradient, blotchy, striped, checkered or grainy backgrounds (uint8 RGB)."""
-    import cv2
-
     c0, c1 = rng.uniform(0, 255, 3), rng.uniform(0, 255, 3)
     y, x = np.mgrid[0:size, 0:size] / size
     kind = rng.integers(6)
@@ -410,8 +308,6 @@ def random_background(rng: np.random.Generator, size: int) -> np.ndarray:
 
 def finish_image(rgb: np.ndarray, mask: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Illumination jitter on the object, a random background, sensor noise, slight blur."""
-    import cv2
-
     obj = rgb.astype(np.float32) / 255.0
     gain = rng.uniform(0.8, 1.2) * (1 + rng.normal(0, 0.05, 3))
     gamma = rng.uniform(0.85, 1.2)
@@ -438,8 +334,6 @@ def render_models(models: list[ModelSource], models_root: Path, out_root: Path,
                   config: RenderConfig, progress: bool = True,
                   manifest_extra: dict | None = None) -> RenderReport:
     """Renders each model into out_root/<name>/{1..N}.jpg + .png; keeps complete folders."""
-    from tqdm import tqdm
-
     t0 = time.time()
     out_root = Path(out_root)
     out_root.mkdir(parents=True, exist_ok=True)

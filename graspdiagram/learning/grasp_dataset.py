@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+import torch
 
 from graspdiagram.learning.grasp_net import CROP, OFFSET
 
@@ -63,8 +64,6 @@ def crop_at(frame: np.ndarray, center_uv: tuple[float, float], angle: float) -> 
 def to_tensor(images: np.ndarray):
     """(N, H, W, 3) uint8 -> (N, 3, H, W) float in [0, 1], channels-last in memory (the fast
     layout for these small convolutions on CPU)."""
-    import torch
-
     return torch.from_numpy(images).permute(0, 3, 1, 2).float().div_(255.0)
 
 
@@ -72,8 +71,6 @@ def jittered_batch(crops: "CropSet", index: np.ndarray, generator, brightness: f
     """Crops `index` as a float batch with random per-crop contrast (about the crop's mean)
     and brightness, clamped to [0, 1]: (x - m) g + m + b, written as one multiply-add on the
     uint8 values, x g / 255 + (m (1 - g) + b), with the means computed once per crop set."""
-    import torch
-
     n = len(index)
     gain = 1.0 + (torch.rand(n, 1, 1, 1, generator=generator) * 2 - 1) * contrast
     bias = (torch.rand(n, 1, 1, 1, generator=generator) * 2 - 1) * brightness

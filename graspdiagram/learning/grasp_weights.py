@@ -5,6 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from safetensors import safe_open
+from safetensors.torch import save_file
+
 from graspdiagram.atomic import replacing
 from graspdiagram.errors import ModelFileError
 from graspdiagram.learning.grasp_net import GraspNet, GraspNetConfig
@@ -13,8 +16,6 @@ FORMAT = "graspdiagram.grasp_net.v1"
 
 
 def save_grasp_net(path: str | Path, net: GraspNet, metadata: dict | None = None) -> Path:
-    from safetensors.torch import save_file
-
     path = Path(path)
     meta = {"format": FORMAT, "config": json.dumps(net.config.to_dict())}
     meta.update({k: json.dumps(v) for k, v in (metadata or {}).items()})
@@ -26,8 +27,6 @@ def save_grasp_net(path: str | Path, net: GraspNet, metadata: dict | None = None
 
 def load_grasp_net(path: str | Path) -> tuple[GraspNet, dict]:
     """A GraspNet and its metadata from a safetensors file (no pickle is ever loaded)."""
-    from safetensors import safe_open
-
     path = Path(path)
     if not path.is_file():
         raise ModelFileError(f"grasp network weights {path} do not exist", "train one with `graspdiagram demo --method single-demo` or give the right path")

@@ -18,7 +18,6 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
 from graspdiagram.learning.grasp_net import GraspNet, angle_from_outputs, cell_centers, image_to_tensor
-from graspdiagram.station import ports
 
 
 @dataclass
@@ -90,7 +89,7 @@ class GraspNetSystem(LeafSystem):
         super().__init__()
         self._model = model
         self._threads = threads
-        self._image = self.DeclareAbstractInputPort(ports.COLOR_IMAGE, AbstractValue.Make(ImageRgba8U()))
+        self._image = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
         self._state = self.DeclareAbstractState(AbstractValue.Make(GraspActivation()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
         self.DeclareStateOutputPort("activation", self._state)

@@ -32,8 +32,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from graspdiagram.errors import GraspDiagramError
-from graspdiagram.perception.types import Segment
-from graspdiagram.store.records import LearnedObject
+from graspdiagram.learning.cpcvv.match import CPCVVMatcher
+from graspdiagram.values import LearnedObject, Segment
 
 
 @runtime_checkable
@@ -112,8 +112,6 @@ class Matcher:
 
     def __init__(self, provider: SupportProvider, matcher=None, config: MatcherConfig | None = None):
         if matcher is None:
-            from graspdiagram.learning.cpcvv.match import CPCVVMatcher
-
             matcher = CPCVVMatcher.from_weights()
         self.provider = provider
         self.cpcvv = matcher

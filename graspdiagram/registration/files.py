@@ -11,16 +11,15 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from graspdiagram.atomic import write_bytes
 from graspdiagram.errors import PerceptionError
-from graspdiagram.perception.types import CameraIntrinsics
+from graspdiagram.values import CameraIntrinsics
 
 
 def read_rgb(path: str | Path) -> np.ndarray:
-    import cv2
-
     p = Path(path)
     if not p.is_file():
         raise PerceptionError(f"image {p} does not exist", "give the path of a PNG or JPEG image")
@@ -42,8 +41,6 @@ def read_depth(path: str | Path, scale: float = 0.001) -> np.ndarray:
             raise PerceptionError(f"{p} is not a plain numeric .npy array ({err})",
                                   "save the depth with numpy.save (float metres)") from err
     else:
-        import cv2
-
         raw = cv2.imread(str(p), cv2.IMREAD_UNCHANGED)
         if raw is None:
             raise PerceptionError(f"{p} is not an image OpenCV can read", "give a 16-bit PNG or a .npy")
@@ -106,8 +103,6 @@ def read_pose(path: str | Path | None) -> np.ndarray | None:
 
 def write_png_atomic(path: str | Path, image: np.ndarray) -> None:
     """Writes a PNG through a temporary file in the same folder (never a half-written file)."""
-    import cv2
-
     p = Path(path)
     ok, buf = cv2.imencode(".png", image)
     if not ok:

@@ -1,9 +1,8 @@
 """From a hand's key points to a parallel-gripper grasp, expressed in the object's frame.
 
-Grasp frame G (see perception/types.py): origin midway between the thumb and index tips,
-+Y_G along thumb tip -> index tip (the closing axis), +Z_G the approach: from the palm (mean
-of the wrist and the index / middle knuckles) toward the pinch, made orthogonal to +Y_G.
-Width: the tip distance plus a margin (the gripper opens a little wider than the fingers).
+Grasp frame G: perception/hands/pinch.py (midway between the thumb and index tips, closing
+along +Y_G, approaching along +Z_G). Width: the tip distance plus a margin (the gripper opens a
+little wider than the fingers).
 
 Object frame O: origin at the 3D centroid of the object's segment, +Z_O the table normal (up),
 +X_O the segment's principal axis projected onto the table plane, signed toward the side the
@@ -18,72 +17,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from graspdiagram.errors import PerceptionError
-from graspdiagram.perception.types import (
-    INDEX_MCP,
-    INDEX_TIP,
-    MIDDLE_MCP,
-    NUM_HAND_LANDMARKS,
-    THUMB_TIP,
-    WRIST,
-    ParallelGrasp,
-)
-
-PALM_POINTS = (WRIST, INDEX_MCP, MIDDLE_MCP)
+from graspdiagram.geometry import frame_from_axes, inverse
+from graspdiagram.perception.hands.pinch import MIN_TIP_DISTANCE, pinch_frame
+from graspdiagram.values import ParallelGrasp
 
 
 @dataclass
 class GraspFromHandConfig:
     width_margin: float = 0.02  # metres added to the tip distance
-    min_tip_distance: float = 0.002  # tips closer than this give no closing axis
-
-
-def _frame(x: np.ndarray, y: np.ndarray, z: np.ndarray, origin: np.ndarray) -> np.ndarray:
-    X = np.eye(4)
-    X[:3, :3] = np.column_stack([x, y, z])
-    X[:3, 3] = origin
-    return X
-
-
-def inverse(X: np.ndarray) -> np.ndarray:
-    Xi = np.eye(4)
-    Xi[:3, :3] = X[:3, :3].T
-    Xi[:3, 3] = -X[:3, :3].T @ X[:3, 3]
-    return Xi
-
-
-def transform_points(X: np.ndarray, p: np.ndarray) -> np.ndarray:
-    return np.asarray(p, float) @ X[:3, :3].T + X[:3, 3]
-
-
-def pinch_frame(points: np.ndarray, config: GraspFromHandConfig | None = None) -> tuple[np.ndarray, float]:
-    """Grasp frame G (4x4, in the frame the points are in) and the thumb-index tip distance."""
-    cfg = config or GraspFromHandConfig()
-    points = np.asarray(points, float)
-    if points.shape != (NUM_HAND_LANDMARKS, 3) or not np.isfinite(points).all():
-        raise PerceptionError(
-            f"hand key points must be 21 finite 3D points, got shape {points.shape}",
-            "lift the landmarks to 3D with a depth image and camera intrinsics first",
-        )
-    thumb, index = points[THUMB_TIP], points[INDEX_TIP]
-    origin = 0.5 * (thumb + index)
-    y = index - thumb
-    distance = float(np.linalg.norm(y))
-    if distance < cfg.min_tip_distance:
-        raise PerceptionError(
-            f"thumb and index tips are {distance * 1000:.1f} mm apart: no closing direction",
-            "show a grasp with the thumb and index finger on two sides of the object",
-        )
-    y /= distance
-    palm = points[list(PALM_POINTS)].mean(axis=0)
-    approach = origin - palm
-    z = approach - (approach @ y) * y
-    if np.linalg.norm(z) < 1e-6:
-        raise PerceptionError(
-            "the palm lies on the line through the thumb and index tips: no approach direction",
-            "show a pinch grasp with the palm behind the fingers",
-        )
-    z /= np.linalg.norm(z)
-    return _frame(np.cross(y, z), y, z, origin), distance
+    min_tip_distance: float = MIN_TIP_DISTANCE  # tips closer than this give no closing axis
 
 
 def object_frame(points_W: np.ndarray, up_W: np.ndarray = np.array([0.0, 0.0, 1.0])) -> np.ndarray:
@@ -114,7 +56,7 @@ def object_frame(points_W: np.ndarray, up_W: np.ndarray = np.array([0.0, 0.0, 1.
     elif abs(skew) <= 1e-12 and x @ (e1 + 0.5 * e2) < 0:  # symmetric: any fixed choice
         x = -x
     x /= np.linalg.norm(x)
-    return _frame(x, np.cross(up, x), up, centroid)
+    return frame_from_axes(x, np.cross(up, x), up, centroid)
 
 
 def grasp_in_object(
@@ -122,7 +64,7 @@ def grasp_in_object(
 ) -> ParallelGrasp:
     """The hand's pinch as a parallel-gripper grasp G expressed in the object frame O."""
     cfg = config or GraspFromHandConfig()
-    X_WG, distance = pinch_frame(landmarks_W, cfg)
+    X_WG, distance = pinch_frame(landmarks_W, cfg.min_tip_distance)
     X_OG = inverse(X_WO) @ X_WG
     return ParallelGrasp(
         X_FG=X_OG,

@@ -20,26 +20,29 @@ import time
 from dataclasses import dataclass, field
 from typing import Sequence
 
+import cv2
 import numpy as np
 
 from graspdiagram.errors import PerceptionError
+from graspdiagram.geometry import inverse, transform_points
+from graspdiagram.language.semantic import SentenceEncoder
+from graspdiagram.perception.hands.mediapipe_tracker import MediaPipeHandTracker
+from graspdiagram.perception.hands.pinch import pinch_frame
 from graspdiagram.perception.segmentation.base import check_images, valid_depth
-from graspdiagram.perception.types import (
+from graspdiagram.perception.segmentation.tabletop import TabletopSegmenter
+from graspdiagram.registration.grasp_from_hand import (
+    GraspFromHandConfig,
+    grasp_in_object,
+    object_frame,
+)
+from graspdiagram.values import (
     INDEX_TIP,
     THUMB_TIP,
     CameraIntrinsics,
     HandLandmarks,
+    LearnedObject,
     Segment,
 )
-from graspdiagram.registration.grasp_from_hand import (
-    GraspFromHandConfig,
-    grasp_in_object,
-    inverse,
-    object_frame,
-    pinch_frame,
-    transform_points,
-)
-from graspdiagram.store.records import LearnedObject
 
 
 @dataclass
@@ -116,8 +119,6 @@ def pinch_inside_object(
     onto the object's mask and lies at most `max_behind` behind its visible surface (and at
     most `tolerance` in front of it). A hand hovering over the object or beside it fails.
     """
-    import cv2
-
     thumb, index = landmarks_W[THUMB_TIP], landmarks_W[INDEX_TIP]
     samples_W = thumb + np.linspace(0.1, 0.9, 9)[:, None] * (index - thumb)
     p_C = transform_points(inverse(X_WC), samples_W)
@@ -195,8 +196,6 @@ def register_object(
             "give both camera poses, or neither (the camera did not move)",
         )
     if segmenter is None:
-        from graspdiagram.perception.segmentation.tabletop import TabletopSegmenter
-
         segmenter = TabletopSegmenter()
     up_W = np.array([0.0, 0.0, 1.0])
     if X_obj is None:
@@ -206,8 +205,6 @@ def register_object(
     # 1. the hand
     if hands is None:
         if tracker is None:
-            from graspdiagram.perception.hands.mediapipe_tracker import MediaPipeHandTracker
-
             tracker = MediaPipeHandTracker()
         hands = tracker.detect(grasp_rgb, grasp_depth, intrinsics)
     timings["hands"] = time.perf_counter() - t0
@@ -271,11 +268,9 @@ def register_object(
     X_WO = object_frame(points_W, up_W)
     grasp = grasp_in_object(landmarks_W, X_WO, cfg.grasp)
     landmarks_O = transform_points(inverse(X_WO), landmarks_W)
-    X_WG, _ = pinch_frame(landmarks_W, cfg.grasp)
+    X_WG, _ = pinch_frame(landmarks_W, cfg.grasp.min_tip_distance)
     t2 = time.perf_counter()
     if encoder is None:
-        from graspdiagram.language.semantic import SentenceEncoder
-
         encoder = SentenceEncoder()
     embedding = encoder.encode([name])[0]
     timings["encode"] = time.perf_counter() - t2
@@ -318,8 +313,6 @@ def _table_up_in_camera(segmenter, depth: np.ndarray, intrinsics: CameraIntrinsi
     """The table normal in the camera frame (pointing toward the camera): "up" without a pose."""
     fit = getattr(segmenter, "table_plane", None)
     if fit is None:
-        from graspdiagram.perception.segmentation.tabletop import TabletopSegmenter
-
         fit = TabletopSegmenter().table_plane
     normal, _ = fit(depth, intrinsics)
     return normal

@@ -11,28 +11,35 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from functools import lru_cache
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from graspdiagram.control.servo import DemoMotion, Phase, ServoConfig, SingleDemoServo
-from graspdiagram.control.waypoints import Waypoint, WaypointPlayer, nearest_grasp_flip, offset_along_world_z
+from graspdiagram.control.waypoints import (
+    Waypoint,
+    WaypointPlayer,
+    nearest_grasp_flip,
+    offset_along_world_z,
+)
 from graspdiagram.errors import GraspDiagramError
 from graspdiagram.learning.grasp_dataset import DatasetConfig, make_crop_set
 from graspdiagram.learning.grasp_net import GraspNet, GraspNetConfig
 from graspdiagram.learning.grasp_train import TrainConfig, TrainResult, train_grasp_net
 from graspdiagram.learning.reptile import ReptileConfig, reptile_init
 from graspdiagram.perception.grasp_net_system import GraspNetSystem, ModelSlot, analyse
-from graspdiagram.scenario import Scenario, model_of_instance
-from graspdiagram.station import make_station, ports
-from graspdiagram.station.ik import solve_grasp_frame_ik
+from graspdiagram.scenario import Scenario
+from graspdiagram.station import ports
+from graspdiagram.station.factory import make_station
 from graspdiagram.station.grasp_check import GraspOutcome, GraspRecorder, judge_grasp
+from graspdiagram.station.ik import solve_grasp_frame_ik
 from graspdiagram.station.objects import object_info
-from graspdiagram.store.records import Demonstration
+from graspdiagram.station.placement import model_of_instance
+from graspdiagram.station.sim_station import camera_in_grasp_frame
+from graspdiagram.station.simulator import make_simulator
+from graspdiagram.values import Demonstration
 
 
 @dataclass(frozen=True)
@@ -58,15 +65,6 @@ def hover_pose_over(X_WG_grasp: RigidTransform, X_GC: RigidTransform, camera_hei
     return RigidTransform(R_WG, p_WG)
 
 
-@lru_cache(maxsize=4)
-def _camera_in_grasp_frame(arm: str) -> RigidTransform:
-    """X_GC: the wrist camera's optical frame in the grasp frame (fixed for an arm)."""
-    station = make_station(Scenario(arm=arm))
-    context = station.CreateDefaultContext()
-    X_WG = station.GetOutputPort(ports.EE_POSE).Eval(context)
-    return X_WG.inverse().multiply(station.GetOutputPort(ports.CAMERA_POSE).Eval(context))
-
-
 def _connect(builder, source, station, names):
     for name in names:
         builder.Connect(source.GetOutputPort(name), station.GetInputPort(name))
@@ -87,7 +85,7 @@ def record_demonstration(
     station = make_station(scenario, meshcat=meshcat)
     probe = station.CreateDefaultContext()
     X_WG0 = station.GetOutputPort(ports.EE_POSE).Eval(probe)
-    X_GC = _camera_in_grasp_frame(scenario.arm)
+    X_GC = camera_in_grasp_frame(scenario)
     X_WO = station.object_pose(probe, instance)
     X_WG_grasp = nearest_grasp_flip(X_WO.multiply(RigidTransform(X_OG)), X_WG0)
     X_WG_hover = hover_pose_over(X_WG_grasp, X_GC, config.hover_camera_height)
@@ -107,9 +105,7 @@ def record_demonstration(
     builder.AddSystem(station)
     player = builder.AddSystem(WaypointPlayer(waypoints))
     _connect(builder, player, station, [ports.EE_POSE_COMMAND, ports.GRIPPER_COMMAND])
-    simulator = Simulator(builder.Build())
-    if meshcat is not None:
-        simulator.set_target_realtime_rate(1.0)
+    simulator = make_simulator(builder.Build(), scenario, watched=meshcat is not None)
     context = station.GetMyContextFromRoot(simulator.get_context())
     simulator.AdvanceTo(player.segment_end("frame"))
     frame = station.GetOutputPort(ports.COLOR_IMAGE).Eval(context).data[:, :, :3].copy()
@@ -201,8 +197,6 @@ def train_for_demonstration(
 
 
 def replace_seed(config: ReptileConfig, seed: int) -> ReptileConfig:
-    from dataclasses import replace
-
     return replace(config, seed=seed)
 
 
@@ -266,23 +260,25 @@ def attempt_grasp(
     X_WHover = RigidTransform(demo.X_WHover)
     camera_height = demo.extra.get("hover_camera_height", config.hover_camera_height)
     look_at = RigidTransform(X_WHover.rotation(), [xy[0], xy[1], 0.0])
-    X_WStart = hover_pose_over(look_at, _camera_in_grasp_frame(scenario.arm), camera_height)
+    X_WStart = hover_pose_over(look_at, camera_in_grasp_frame(scenario), camera_height)
     scenario = dataclasses.replace(scenario, initial_q=list(solve_grasp_frame_ik(scenario.arm, X_WStart)))
     station = make_station(scenario, meshcat=meshcat)
     builder = DiagramBuilder()
     builder.AddSystem(station)
-    grasp_net = builder.AddSystem(GraspNetSystem(ModelSlot(net), period=1.0 / scenario.camera.fps))
+    camera = station.wrist_camera
+    if camera is None:
+        raise GraspDiagramError("the single-demo servo needs the wrist camera; the scenario has none",
+                                "add cameras: {wrist: {...}} to the scenario (or leave cameras out for the default)")
+    grasp_net = builder.AddSystem(GraspNetSystem(ModelSlot(net), period=1.0 / camera.fps))
     builder.Connect(station.GetOutputPort(ports.COLOR_IMAGE), grasp_net.GetInputPort(ports.COLOR_IMAGE))
-    image_size = (scenario.camera.width, scenario.camera.height)
+    image_size = (camera.width, camera.height)
     servo = builder.AddSystem(SingleDemoServo(demo_motion(demo, net, station.arm.max_width), image_size, config.servo))
     builder.Connect(grasp_net.GetOutputPort("activation"), servo.GetInputPort("activation"))
     builder.Connect(station.GetOutputPort(ports.EE_POSE), servo.GetInputPort(ports.EE_POSE))
     builder.Connect(station.GetOutputPort(ports.CAMERA_POSE), servo.GetInputPort(ports.CAMERA_POSE))
     _connect(builder, servo, station, [ports.EE_POSE_COMMAND, ports.EE_TWIST_COMMAND, ports.EE_COMMAND_MODE, ports.GRIPPER_COMMAND])
     diagram = builder.Build()
-    simulator = Simulator(diagram)
-    if meshcat is not None:
-        simulator.set_target_realtime_rate(1.0)
+    simulator = make_simulator(diagram, scenario, watched=meshcat is not None)
     root = simulator.get_mutable_context()
     servo.GetInputPort("attempt").FixValue(servo.GetMyMutableContextFromRoot(root), 0)
     context = station.GetMyContextFromRoot(root)

@@ -10,14 +10,19 @@ from __future__ import annotations
 import dataclasses
 import time
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
+from pydrake.geometry import StartMeshcat
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import DiagramBuilder
 from tqdm import tqdm
 
-from graspdiagram.atomic import write_json
+from graspdiagram.errors import GraspDiagramError
+from graspdiagram.learning.grasp_net import GraspNet
 from graspdiagram.learning.grasp_train import TrainConfig, TrainingJob
 from graspdiagram.learning.grasp_weights import load_grasp_net, save_grasp_net
-from graspdiagram.scenario import ObjectPlacement, Pose, Scenario, Workspace
+from graspdiagram.scenario import ObjectPlacement, Pose, Scenario, Workspace, scenario_from
 from graspdiagram.single_demo.pipeline import (
     SingleDemoConfig,
     attempt_grasp,
@@ -25,7 +30,11 @@ from graspdiagram.single_demo.pipeline import (
     record_demonstration,
     train_for_demonstration,
 )
+from graspdiagram.single_demo.teleop import record_demonstration_interactive
+from graspdiagram.station.factory import make_station
+from graspdiagram.station.ik import solve_grasp_frame_ik
 from graspdiagram.station.objects import object_info
+from graspdiagram.station.simulator import make_simulator
 from graspdiagram.store import ObjectStore
 
 MIN_ACCURACY = 0.9  # below this on held-out crops, the network is not used to grasp
@@ -55,8 +64,6 @@ def load_meta_init(store: ObjectStore, arm: str, demos) -> dict | None:
 
 
 def save_meta_init(store: ObjectStore, arm: str, state: dict, demos) -> Path:
-    from graspdiagram.learning.grasp_net import GraspNet
-
     net = GraspNet()
     net.load_state_dict(state)
     return save_grasp_net(_meta_init_path(store, arm), net, {"demo_ids": sorted(d.id for d in demos)})
@@ -64,20 +71,11 @@ def save_meta_init(store: ObjectStore, arm: str, state: dict, demos) -> Path:
 
 def _idle_simulator(scenario: Scenario, demo, meshcat):
     """The station holding still at the demonstrated hover pose, shown live in meshcat."""
-    from pydrake.math import RigidTransform
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import DiagramBuilder
-
-    from graspdiagram.station import make_station
-    from graspdiagram.station.ik import solve_grasp_frame_ik
-
     q = solve_grasp_frame_ik(scenario.arm, RigidTransform(demo.X_WHover))
     station = make_station(dataclasses.replace(scenario, initial_q=list(q)), meshcat=meshcat)
     builder = DiagramBuilder()
     builder.AddSystem(station)
-    simulator = Simulator(builder.Build())
-    simulator.set_target_realtime_rate(1.0)
-    return simulator
+    return make_simulator(builder.Build(), scenario, watched=True)
 
 
 def _train_with_progress(demo, earlier, config, seed, meta_init=None, idle=None):
@@ -99,53 +97,48 @@ def _train_with_progress(demo, earlier, config, seed, meta_init=None, idle=None)
     return job.wait()
 
 
-def run_single_demo_session(args) -> int:
+def run_single_demo_session(args, say: Callable[[str], None] = print) -> dict:
+    """Demonstrate, train, grasp; progress lines go to `say`; returns the JSON report."""
     meshcat = None
     if not args.headless:
-        from pydrake.geometry import StartMeshcat
-
         meshcat = StartMeshcat()
-        print(f"meshcat: {meshcat.web_url()}", flush=True)
+        say(f"meshcat: {meshcat.web_url()}")
     rng = np.random.default_rng(args.seed)
     model = args.object
     name = object_info(model).name
     demo_pose = Pose([0.49, 0.0, 0.0], [0.0, 0.0, float(rng.uniform(-30, 30))])
-    scenario = Scenario(arm=args.arm, objects=[ObjectPlacement(model, pose=demo_pose)])
+    # The scenario file (or the default) says arm, table, plant, cameras, simulator, viewer.
+    base = scenario_from(args.scenario, args.arm)
+    scenario = dataclasses.replace(base, objects=[ObjectPlacement(model, pose=demo_pose)])
     config = SingleDemoConfig(train=TrainConfig(iterations=args.iterations))
-    print(f"1/3 demonstrating '{name}' with the {args.arm} ({args.operator} operator)", flush=True)
+    say(f"1/3 demonstrating '{name}' with the {scenario.arm} ({args.operator} operator)")
     if args.operator == "meshcat":
         if meshcat is None:
-            from graspdiagram.errors import GraspDiagramError
-
             raise GraspDiagramError("the meshcat operator needs meshcat", "drop --headless")
-        from graspdiagram.single_demo.teleop import record_demonstration_interactive
-
         demo = record_demonstration_interactive(scenario, name, meshcat, config.grasp_force)
     else:
         demo = record_demonstration(scenario, name, config, meshcat=meshcat)
     with ObjectStore(args.store) as store:
-        earlier = [d for d in store.list_demonstrations(arm=args.arm) if d.object_name != name]
-        meta_init = load_meta_init(store, args.arm, earlier) if earlier else None
+        earlier = [d for d in store.list_demonstrations(arm=scenario.arm) if d.object_name != name]
+        meta_init = load_meta_init(store, scenario.arm, earlier) if earlier else None
         demo.id = store.add_demonstration(demo)
-        print(f"   stored demonstration {demo.id} in {store.path}", flush=True)
-        print(f"2/3 training the grasp network ({len(earlier)} earlier demonstrations of other objects"
-              + (", cached Reptile initialisation" if meta_init is not None else "") + ")", flush=True)
+        say(f"   stored demonstration {demo.id} in {store.path}")
+        say(f"2/3 training the grasp network ({len(earlier)} earlier demonstrations of other objects"
+            + (", cached Reptile initialisation" if meta_init is not None else "") + ")")
         idle = _idle_simulator(scenario, demo, meshcat) if meshcat is not None else None
         net, result, info = _train_with_progress(demo, earlier, config, args.seed, meta_init, idle)
         path = save_grasp_net(weights_path(store, demo.id), net, {"demo_id": demo.id, "training": info})
         store.set_demonstration_weights(demo.id, str(path))
-        all_demos = store.list_demonstrations(arm=args.arm)
-    print(f"   {info['iterations']} iterations in {info['train_seconds']:.1f} s, validation accuracy "
-          f"{100 * (info['val_accuracy'] or 0):.1f}%; weights {path}", flush=True)
+        all_demos = store.list_demonstrations(arm=scenario.arm)
+    say(f"   {info['iterations']} iterations in {info['train_seconds']:.1f} s, validation accuracy "
+        f"{100 * (info['val_accuracy'] or 0):.1f}%; weights {path}")
     if (info["val_accuracy"] or 0.0) < MIN_ACCURACY:
-        from graspdiagram.errors import GraspDiagramError
-
         raise GraspDiagramError(
             f"the network for '{name}' reached only {100 * (info['val_accuracy'] or 0):.0f}% validation "
             f"accuracy (needs {100 * MIN_ACCURACY:.0f}%); grasping with it would chase noise",
             "demonstrate again with the object centred in the hover frame, or train longer (--iterations)",
         )
-    print(f"3/3 grasping '{name}' after moving it ({args.attempts} attempts)", flush=True)
+    say(f"3/3 grasping '{name}' after moving it ({args.attempts} attempts)")
     # Meanwhile, learn the Reptile initialisation the next object will start from.
     meta_job = TrainingJob(lambda on_progress: meta_init_for(all_demos, config, args.seed)).start()
     attempts = []
@@ -157,15 +150,13 @@ def run_single_demo_session(args) -> int:
         row = attempt.as_dict()
         attempts.append({"pose": dataclasses.asdict(pose), **row})
         verdict = "grasped" if row["success"] else f"failed: {row['reason']}"
-        print(f"   attempt {k + 1}: object at ({pose.xyz[0]:.2f}, {pose.xyz[1]:.2f}) turned "
-              f"{pose.rpy_deg[2] - demo_pose.rpy_deg[2]:+.0f} deg -> {verdict}", flush=True)
+        say(f"   attempt {k + 1}: object at ({pose.xyz[0]:.2f}, {pose.xyz[1]:.2f}) turned "
+            f"{pose.rpy_deg[2] - demo_pose.rpy_deg[2]:+.0f} deg -> {verdict}")
     successes = sum(a["success"] for a in attempts)
-    print(f"{successes}/{len(attempts)} grasps succeeded", flush=True)
+    say(f"{successes}/{len(attempts)} grasps succeeded")
     next_init = meta_job.wait()
     if next_init is not None:
         with ObjectStore(args.store) as store:
-            save_meta_init(store, args.arm, next_init, all_demos)
-    if args.json:
-        write_json(args.json, {"arm": args.arm, "object": name, "demo_id": demo.id, "training": info,
-                               "weights": str(path), "attempts": attempts, "successes": successes})
-    return 0
+            save_meta_init(store, scenario.arm, next_init, all_demos)
+    return {"arm": scenario.arm, "object": name, "demo_id": demo.id, "training": info,
+            "weights": str(path), "attempts": attempts, "successes": successes}

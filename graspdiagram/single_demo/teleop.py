@@ -10,14 +10,16 @@ import time
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.visualization import MeshcatPoseSliders
 
 from graspdiagram.errors import GraspDiagramError
-from graspdiagram.scenario import Scenario, model_of_instance
-from graspdiagram.station import make_station, ports
-from graspdiagram.store.records import Demonstration
+from graspdiagram.scenario import Scenario
+from graspdiagram.station import ports
+from graspdiagram.station.factory import make_station
+from graspdiagram.station.placement import model_of_instance
+from graspdiagram.station.simulator import make_simulator
+from graspdiagram.values import Demonstration
 
 HOVER_BUTTON = "Record hover frame (H)"
 GRASP_BUTTON = "Record grasp (G)"
@@ -67,8 +69,7 @@ def record_demonstration_interactive(
     builder.Connect(gripper.get_output_port(), station.GetInputPort(ports.GRIPPER_COMMAND))
     for name, key in ((HOVER_BUTTON, "KeyH"), (GRASP_BUTTON, "KeyG"), (FINISH_BUTTON, "KeyF")):
         meshcat.AddButton(name, key)
-    simulator = Simulator(builder.Build())
-    simulator.set_target_realtime_rate(1.0)
+    simulator = make_simulator(builder.Build(), scenario, watched=True)
     context = station.GetMyContextFromRoot(simulator.get_context())
     clicks = {name: meshcat.GetButtonClicks(name) for name in (HOVER_BUTTON, GRASP_BUTTON, FINISH_BUTTON)}
     frame = X_WHover = X_WGrasp = None

@@ -11,12 +11,11 @@ from pydrake.solvers import Solve
 
 from graspdiagram.errors import GraspDiagramError
 from graspdiagram.station.arms import arm_spec
+from graspdiagram.station.robot_model import make_control_plant
 
 
 @lru_cache(maxsize=4)
 def _control_plant(arm: str):
-    from graspdiagram.station.sim_station import make_control_plant
-
     spec = arm_spec(arm)
     return make_control_plant(spec, np.asarray(spec.home_q))
 

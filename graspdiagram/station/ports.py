@@ -17,6 +17,9 @@ Outputs
   color_image       ImageRgba8U from the wrist camera.
   depth_image       ImageDepth32F (metres) from the wrist camera.
   camera_pose       RigidTransform (abstract): the wrist camera's optical frame C in W.
+Optional outputs (simulation, where the scenario's camera config asks for them)
+  label_image       ImageLabel16I from the wrist camera (cameras.wrist.label: true).
+  NAME_color_image, NAME_depth_image, NAME_label_image: the same for another camera NAME.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ GRIPPER_STATE = "gripper_state"
 COLOR_IMAGE = "color_image"
 DEPTH_IMAGE = "depth_image"
 CAMERA_POSE = "camera_pose"
+LABEL_IMAGE = "label_image"
 
 INPUTS = (EE_POSE_COMMAND, EE_TWIST_COMMAND, EE_COMMAND_MODE, GRIPPER_COMMAND)
 OUTPUTS = (ARM_STATE, EE_POSE, GRIPPER_STATE, COLOR_IMAGE, DEPTH_IMAGE, CAMERA_POSE)

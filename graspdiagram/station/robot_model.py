@@ -1,4 +1,4 @@
-"""Adds an arm and its gripper to a MultibodyPlant, with actuators and PD gains."""
+"""Adds an arm and its gripper to a MultibodyPlant (actuators, PD gains); the arm-only control plant."""
 
 from __future__ import annotations
 
@@ -95,3 +95,21 @@ def grasp_frame(plant: MultibodyPlant, instances: ArmInstances):
 
 def camera_frame(plant: MultibodyPlant, instances: ArmInstances):
     return plant.GetFrameByName(CAMERA_FRAME, instances.gripper)
+
+
+def make_control_plant(spec: ArmSpec, initial_q: np.ndarray) -> MultibodyPlant:
+    """The arm alone (fingers welded shut), for differential IK on the grasp frame G."""
+    plant = MultibodyPlant(0.0)
+    instances = add_arm(plant, spec, pd_gains=False, couple_fingers=False)
+    for index in range(plant.num_actuators()):
+        actuator = plant.get_joint_actuator(JointActuatorIndex(index))
+        if actuator.model_instance() == instances.gripper:
+            plant.RemoveJointActuator(actuator)
+    for joint_name in spec.finger_joints:
+        joint = plant.GetJointByName(joint_name, instances.gripper)
+        parent, child = joint.frame_on_parent(), joint.frame_on_child()
+        plant.RemoveJoint(joint)
+        plant.WeldFrames(parent, child, RigidTransform())
+    plant.Finalize()
+    plant.SetDefaultPositions(initial_q)
+    return plant

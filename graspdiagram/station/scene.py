@@ -5,19 +5,14 @@ point's z is its height above the table.
 """
 
 
-from dataclasses import dataclass, field
+import copy
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
-from pydrake.geometry import (
-    Box,
-    MakeRenderEngineVtk,
-    ProximityProperties,
-    RenderEngineVtkParams,
-    SceneGraph,
-)
-from pydrake.geometry import AddContactMaterial
+from pydrake.common.schema import Transform
+from pydrake.geometry import AddContactMaterial, Box, ProximityProperties
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import (
@@ -27,22 +22,12 @@ from pydrake.multibody.plant import (
 )
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.sensors import CameraConfig, RgbdSensor, RgbdSensorDiscrete
+from pydrake.systems.sensors import CameraConfig
 
-from graspdiagram.perception.types import CameraIntrinsics
+from graspdiagram.scenario import RENDERER_CLASS, RENDERER_NAME, TableConfig
+from graspdiagram.station.cameras import add_camera, camera_intrinsics
 from graspdiagram.station.objects import object_model_path
-
-RENDERER = "vtk"
-
-
-@dataclass
-class TableConfig:
-    """A box table whose top is the plane z = 0."""
-
-    size: list[float] = field(default_factory=lambda: [1.4, 1.2, 0.05])
-    center_xy: list[float] = field(default_factory=lambda: [0.4, 0.0])
-    rgba: list[float] = field(default_factory=lambda: [0.62, 0.55, 0.47, 1.0])
-    friction: float = 0.8
+from graspdiagram.values import CameraIntrinsics
 
 
 def add_table(plant: MultibodyPlant, config: TableConfig = TableConfig()):
@@ -85,48 +70,6 @@ def object_body(plant: MultibodyPlant, instance: ModelInstanceIndex):
     return plant.get_body(plant.GetBodyIndices(instance)[0])
 
 
-def add_renderer(scene_graph: SceneGraph, background: Sequence[float] = (0.8, 0.9, 1.0)) -> str:
-    """A headless VTK renderer (the only one that runs without a display here)."""
-    if not scene_graph.HasRenderer(RENDERER):
-        params = RenderEngineVtkParams()
-        params.default_clear_color = list(background[:3])
-        scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(params))
-    return RENDERER
-
-
-def camera_intrinsics(config: CameraConfig) -> CameraIntrinsics:
-    color, _ = config.MakeCameras()
-    info = color.core().intrinsics()
-    return CameraIntrinsics(
-        info.width(), info.height(), info.focal_x(), info.focal_y(), info.center_x(), info.center_y()
-    )
-
-
-def add_rgbd_camera(
-    builder: DiagramBuilder,
-    scene_graph: SceneGraph,
-    parent_frame_id,
-    X_PC: RigidTransform,
-    config: CameraConfig,
-    sampled: bool = True,
-):
-    """An RGB-D(-label) camera rigidly attached to a geometry frame.
-
-    sampled=True renders at config.fps and holds the images in between (what a real camera
-    does, and far cheaper in simulation); sampled=False renders whenever the outputs are
-    evaluated (for still images).
-    """
-    config.renderer_name = add_renderer(scene_graph, (config.background.r(), config.background.g(), config.background.b()))
-    color, depth = config.MakeCameras()
-    sensor = RgbdSensor(parent_frame_id, X_PC, color, depth)
-    if sampled:
-        sensor = RgbdSensorDiscrete(sensor, 1.0 / config.fps, render_label_image=config.label)
-    builder.AddSystem(sensor)
-    sensor.set_name(f"camera_{config.name}")
-    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
-    return sensor
-
-
 @dataclass
 class TabletopImages:
     color: np.ndarray  # (H, W, 3) uint8
@@ -144,6 +87,7 @@ def default_still_camera(width: int = 640, height: int = 480, fov_y_deg: float =
     config.z_near, config.z_far = 0.05, 3.0
     config.depth, config.label = True, True
     config.name = "still"
+    config.renderer_name, config.renderer_class = RENDERER_NAME, RENDERER_CLASS
     return config
 
 
@@ -169,9 +113,10 @@ def render_tabletop(
     if add_extra is not None:
         add_extra(plant)
     plant.Finalize()
-    sensor = add_rgbd_camera(
-        builder, scene_graph, scene_graph.world_frame_id(), X_WC, camera, sampled=False
-    )
+    camera = copy.copy(camera)
+    camera.X_PB = Transform(X_WC)  # no base frame: in the world
+    camera.label = True
+    images = add_camera(builder, camera, plant, scene_graph, sampled=False)
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
@@ -182,23 +127,7 @@ def render_tabletop(
         labels[plant.GetModelInstanceName(instance)] = int(body.index())
     if set_extra is not None:
         set_extra(plant, plant_context)
-    sensor_context = sensor.GetMyContextFromRoot(context)
-    color = sensor.color_image_output_port().Eval(sensor_context).data[:, :, :3].copy()
-    depth = sensor.depth_image_32F_output_port().Eval(sensor_context).data[:, :, 0].copy()
-    label = sensor.label_image_output_port().Eval(sensor_context).data[:, :, 0].astype(np.int32)
+    color = images.color.Eval(images.color.get_system().GetMyContextFromRoot(context)).data[:, :, :3].copy()
+    depth = images.depth.Eval(images.depth.get_system().GetMyContextFromRoot(context)).data[:, :, 0].copy()
+    label = images.label.Eval(images.label.get_system().GetMyContextFromRoot(context)).data[:, :, 0].astype(np.int32)
     return TabletopImages(color, depth, label, camera_intrinsics(camera), X_WC, labels)
-
-
-def look_at(eye: Sequence[float], target: Sequence[float], up: Sequence[float] = (0, 0, 1)) -> RigidTransform:
-    """Camera pose X_WC at `eye` with +Z_C toward `target` and image 'up' near `up`."""
-    eye, target, up = (np.asarray(v, float) for v in (eye, target, up))
-    z = target - eye
-    z /= np.linalg.norm(z)
-    x = np.cross(z, up)
-    if np.linalg.norm(x) < 1e-6:  # looking straight along `up`: pick any image x axis
-        x = np.cross(z, [1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.cross(z, [0.0, 1.0, 0.0])
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    from pydrake.math import RotationMatrix
-
-    return RigidTransform(RotationMatrix(np.column_stack([x, y, z])), eye)

@@ -1,5 +1,8 @@
 """The simulated station: MultibodyPlant + SceneGraph + wrist RGB-D camera + low-level control.
 
+Built from the scenario's Drake configs: AddMultibodyPlant(plant_config), ApplyCameraConfig per
+camera (graspdiagram.station.cameras), ApplyVisualizationConfig when a Meshcat is given.
+
 Inside, from the exported command ports down:
   ee_pose/twist/mode -> CartesianTargetSource -> DifferentialInverseKinematicsIntegrator
     -> StateInterpolatorWithDiscreteDerivative -> plant desired state (implicit joint PD)
@@ -9,58 +12,80 @@ Inside, from the exported command ports down:
 
 from __future__ import annotations
 
+import copy
+from functools import lru_cache
+
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
+from pydrake.lcm import DrakeLcm
 from pydrake.math import RigidTransform
 from pydrake.multibody.inverse_kinematics import (
     DifferentialInverseKinematicsIntegrator,
     DifferentialInverseKinematicsParameters,
 )
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
-from pydrake.multibody.tree import JointActuatorIndex
-from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.multibody.parsing import GetScopedFrameByName
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
+from pydrake.multibody.tree import FixedOffsetFrame
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
+from pydrake.systems.primitives import ConstantVectorSource, StateInterpolatorWithDiscreteDerivative
 from pydrake.systems.sensors import CameraConfig
+from pydrake.visualization import ApplyVisualizationConfig
 
-from graspdiagram.scenario import Scenario, resolve_placements, validate
+from graspdiagram.scenario import WRIST_CAMERA, Scenario, camera_named, validate
 from graspdiagram.station import ports
 from graspdiagram.station.arms import ArmSpec, arm_spec
+from graspdiagram.station.cameras import NO_LCM_URL, add_camera, camera_intrinsics
 from graspdiagram.station.cartesian import CartesianTargetSource
 from graspdiagram.station.gripper import GripperServo
+from graspdiagram.station.placement import resolve_placements
 from graspdiagram.station.plant_systems import BlankCamera, FirstStepFlag, FramePose, GravityCompensation
-from graspdiagram.station.robot_model import ArmInstances, add_arm, camera_frame, grasp_frame
-from graspdiagram.station.scene import add_object, add_rgbd_camera, add_table, camera_intrinsics, object_body
+from graspdiagram.station.robot_model import ArmInstances, add_arm, camera_frame, grasp_frame, make_control_plant
+from graspdiagram.station.scene import add_object, add_table, object_body
+
+WRIST_CAMERA_FRAME = "wrist_camera_optical"  # the wrist camera's colour sensor frame C
 
 
-def wrist_camera_config(scenario: Scenario) -> CameraConfig:
-    cam = scenario.camera
-    config = CameraConfig()
-    config.name = "wrist"
-    config.width, config.height = cam.width, cam.height
-    config.focal = CameraConfig.FovDegrees(y=cam.fov_y_deg)
-    config.fps = cam.fps
-    config.z_near, config.z_far = cam.z_near, cam.z_far
-    config.clipping_near = 0.01
-    config.depth, config.label = True, cam.label
+def wrist_camera_config(scenario: Scenario, plant: MultibodyPlant, instances: ArmInstances) -> CameraConfig | None:
+    """The scenario's wrist camera with its X_PB on the arm's camera mount frame (unless the
+    scenario names another base frame); None without a wrist camera."""
+    if WRIST_CAMERA not in scenario.cameras:
+        return None
+    config = camera_named(scenario, WRIST_CAMERA)
+    if config.X_PB.base_frame is None:
+        X_PB = copy.copy(config.X_PB)
+        X_PB.base_frame = str(camera_frame(plant, instances).scoped_name())
+        config.X_PB = X_PB
     return config
 
 
-def make_control_plant(spec: ArmSpec, initial_q: np.ndarray) -> MultibodyPlant:
-    """The arm alone (fingers welded shut), for differential IK on the grasp frame G."""
+def add_wrist_camera_frame(plant: MultibodyPlant, instances: ArmInstances, config: CameraConfig | None):
+    """Adds the frame C of the wrist camera's colour sensor (X_PB, then X_BC, from its base
+    frame P) before Finalize; returns it, or the mount frame itself without a wrist camera."""
+    if config is None:
+        return camera_frame(plant, instances)
+    parent = GetScopedFrameByName(plant, config.X_PB.base_frame)
+    X_PC = config.X_PB.GetDeterministicValue().multiply(config.X_BC.GetDeterministicValue())
+    return plant.AddFrame(FixedOffsetFrame(WRIST_CAMERA_FRAME, parent, X_PC, instances.gripper))
+
+
+def camera_in_grasp_frame(scenario: Scenario) -> RigidTransform:
+    """X_GC: the wrist camera's frame C in the grasp frame G (both fixed on the gripper), for
+    the scenario's arm and wrist camera mounting, without building a station."""
+    wrist = scenario.cameras.get(WRIST_CAMERA)
+    return _camera_in_grasp_frame(scenario.arm, yaml_dump_typed(wrist) if wrist is not None else "")
+
+
+@lru_cache(maxsize=8)
+def _camera_in_grasp_frame(arm: str, wrist_yaml: str) -> RigidTransform:
+    cameras = {WRIST_CAMERA: yaml_load_typed(schema=CameraConfig, data=wrist_yaml)} if wrist_yaml else {}
+    scenario = Scenario(arm=arm, cameras=cameras)
     plant = MultibodyPlant(0.0)
-    instances = add_arm(plant, spec, pd_gains=False, couple_fingers=False)
-    for index in range(plant.num_actuators()):
-        actuator = plant.get_joint_actuator(JointActuatorIndex(index))
-        if actuator.model_instance() == instances.gripper:
-            plant.RemoveJointActuator(actuator)
-    for joint_name in spec.finger_joints:
-        joint = plant.GetJointByName(joint_name, instances.gripper)
-        parent, child = joint.frame_on_parent(), joint.frame_on_child()
-        plant.RemoveJoint(joint)
-        plant.WeldFrames(parent, child, RigidTransform())
+    instances = add_arm(plant, arm_spec(arm), pd_gains=False)
+    C = add_wrist_camera_frame(plant, instances, wrist_camera_config(scenario, plant, instances))
     plant.Finalize()
-    plant.SetDefaultPositions(initial_q)
-    return plant
+    return C.CalcPose(plant.CreateDefaultContext(), grasp_frame(plant, instances))
 
 
 class SimStation(Diagram):
@@ -71,22 +96,20 @@ class SimStation(Diagram):
         validate(scenario)
         self.scenario = scenario
         self.arm = spec = arm_spec(scenario.arm)
+        placements = resolve_placements(scenario)
         initial_q = np.asarray(scenario.initial_q or spec.home_q, float)
         builder = DiagramBuilder()
-        config = MultibodyPlantConfig(
-            time_step=scenario.time_step,
-            discrete_contact_approximation="lagged",
-            contact_model=scenario.contact_model,
-        )
-        plant, scene_graph = AddMultibodyPlant(config, builder)
+        plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
         self.plant, self.scene_graph = plant, scene_graph
         add_table(plant, scenario.table)
         self.instances: ArmInstances = add_arm(plant, spec)
         self.objects = {}
-        for instance_name, model, X_WO in resolve_placements(scenario):
-            instance = add_object(plant, model, instance_name)
-            plant.SetDefaultFloatingBaseBodyPose(object_body(plant, instance), X_WO)
-            self.objects[instance_name] = instance
+        for placement in placements:
+            instance = add_object(plant, placement.model, placement.instance)
+            plant.SetDefaultFloatingBaseBodyPose(object_body(plant, instance), placement.X_WO)
+            self.objects[placement.instance] = instance
+        self.wrist_camera = self._wrist_camera_config()
+        self.camera_frame = self._add_wrist_camera_frame()
         plant.Finalize()
         plant.SetDefaultPositions(self.instances.arm, initial_q)
         open_q = 0.5 * spec.max_width - spec.pad_offset
@@ -94,13 +117,12 @@ class SimStation(Diagram):
         self._filter_robot_self_collisions()
 
         self.grasp_frame = grasp_frame(plant, self.instances)
-        self.camera_frame = camera_frame(plant, self.instances)
         self._add_arm_control(builder, spec, initial_q)
         self._add_gripper_control(builder, spec)
-        self._add_camera(builder)
+        self._add_cameras(builder)
         if meshcat is not None:
-            params = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=scenario.visualization_period)
-            MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+            ApplyVisualizationConfig(scenario.visualization, builder, plant=plant, scene_graph=scene_graph,
+                                     meshcat=meshcat, lcm=DrakeLcm(NO_LCM_URL))
         builder.BuildInto(self)
         self.set_name(f"sim_station_{spec.name}")
 
@@ -165,33 +187,41 @@ class SimStation(Diagram):
         )
         builder.Connect(plant.get_state_output_port(self.instances.gripper), servo.GetInputPort("finger_state"))
         builder.Connect(servo.GetOutputPort("finger_desired_state"), plant.get_desired_state_input_port(self.instances.gripper))
-        zero = builder.AddNamedSystem("gripper_feedforward", _zeros(1))
+        zero = builder.AddNamedSystem("gripper_feedforward", ConstantVectorSource(np.zeros(1)))
         builder.Connect(zero.get_output_port(), plant.get_actuation_input_port(self.instances.gripper))
         builder.ExportInput(servo.GetInputPort(ports.GRIPPER_COMMAND), ports.GRIPPER_COMMAND)
         builder.ExportOutput(servo.GetOutputPort(ports.GRIPPER_STATE), ports.GRIPPER_STATE)
         self.gripper_servo = servo
 
-    def _add_camera(self, builder):
+    def _wrist_camera_config(self) -> CameraConfig | None:
+        return wrist_camera_config(self.scenario, self.plant, self.instances)
+
+    def _add_wrist_camera_frame(self):
+        return add_wrist_camera_frame(self.plant, self.instances, self.wrist_camera)
+
+    def _add_cameras(self, builder):
+        """Every camera of the scenario. The wrist camera feeds the station's color_image and
+        depth_image ports (blank images without one); another camera NAME exports
+        NAME_color_image, NAME_depth_image (and NAME_label_image where it renders labels)."""
         plant, sg = self.plant, self.scene_graph
-        self.camera_config = config = wrist_camera_config(self.scenario)
-        self.camera_intrinsics = camera_intrinsics(config)
         camera_pose = builder.AddNamedSystem("camera_pose", FramePose(plant, self.camera_frame, ports.CAMERA_POSE))
         builder.Connect(plant.get_body_poses_output_port(), camera_pose.get_input_port())
         builder.ExportOutput(camera_pose.get_output_port(), ports.CAMERA_POSE)
-        body = self.camera_frame.body()
-        frame_id = plant.GetBodyFrameIdOrThrow(body.index())
-        if self.scenario.camera.enabled:
-            sensor = add_rgbd_camera(builder, sg, frame_id, self.camera_frame.GetFixedPoseInBodyFrame(), config)
-            builder.ExportOutput(sensor.color_image_output_port(), ports.COLOR_IMAGE)
-            builder.ExportOutput(sensor.depth_image_32F_output_port(), ports.DEPTH_IMAGE)
-            if config.label:
-                builder.ExportOutput(sensor.label_image_output_port(), "label_image")
-        else:
+        self.camera_intrinsics = camera_intrinsics(self.wrist_camera) if self.wrist_camera is not None else None
+        for name in self.scenario.cameras:
+            config = self.wrist_camera if name == WRIST_CAMERA else camera_named(self.scenario, name)
+            images = add_camera(builder, config, plant, sg)
+            prefix = "" if name == WRIST_CAMERA else f"{name}_"
+            builder.ExportOutput(images.color, prefix + ports.COLOR_IMAGE)
+            builder.ExportOutput(images.depth, prefix + ports.DEPTH_IMAGE)
+            if images.label is not None:
+                builder.ExportOutput(images.label, prefix + ports.LABEL_IMAGE)
+        if self.wrist_camera is None:
             # Same ports, blank images: diagrams that never look still build without a camera.
-            blank = builder.AddNamedSystem("blank_camera", BlankCamera(config.width, config.height))
+            size = CameraConfig()
+            blank = builder.AddNamedSystem("blank_camera", BlankCamera(size.width, size.height))
             builder.ExportOutput(blank.GetOutputPort(ports.COLOR_IMAGE), ports.COLOR_IMAGE)
             builder.ExportOutput(blank.GetOutputPort(ports.DEPTH_IMAGE), ports.DEPTH_IMAGE)
-        self.camera_sensor = sensor if self.scenario.camera.enabled else None
 
     # -- conveniences for tests, benchmarks and scripted operators ------------------------
     # `context` below is this station's own context (station.GetMyContextFromRoot(root)).
@@ -204,19 +234,7 @@ class SimStation(Diagram):
         plant_context = self.GetMutableSubsystemContext(self.plant, context)
         body = object_body(self.plant, self.objects[instance_name])
         self.plant.SetFreeBodyPose(plant_context, body, X_WO)
-        self.plant.SetFreeBodySpatialVelocity(body, _zero_velocity(), plant_context)
+        self.plant.SetFreeBodySpatialVelocity(body, SpatialVelocity.Zero(), plant_context)
 
     def object_body(self, instance_name: str):
         return object_body(self.plant, self.objects[instance_name])
-
-
-def _zero_velocity():
-    from pydrake.multibody.math import SpatialVelocity
-
-    return SpatialVelocity.Zero()
-
-
-def _zeros(size: int):
-    from pydrake.systems.primitives import ConstantVectorSource
-
-    return ConstantVectorSource(np.zeros(size))

@@ -1,5 +1,7 @@
 """The object store: what the robot has learned (objects, demonstrations), in SQLite.
 
+The records it holds are graspdiagram.values.LearnedObject and .Demonstration.
+
     with ObjectStore(path) as store:          # None -> paths.default_store_path()
         store.add_object(LearnedObject(...))
         names, E = store.name_embeddings()
@@ -8,6 +10,5 @@ See db.py for the guarantees (transactions, WAL, schema version, foreign/corrupt
 """
 
 from graspdiagram.store.db import ObjectStore
-from graspdiagram.store.records import Demonstration, LearnedObject
 
-__all__ = ["ObjectStore", "LearnedObject", "Demonstration"]
+__all__ = ["ObjectStore"]

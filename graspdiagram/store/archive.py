@@ -19,9 +19,9 @@ from typing import TYPE_CHECKING
 
 from graspdiagram.atomic import replacing, write_bytes
 from graspdiagram.errors import StoreError
-from graspdiagram.perception.types import ParallelGrasp
 from graspdiagram.store import codecs
-from graspdiagram.store.records import Demonstration, LearnedObject
+from graspdiagram.store.rows import demo_row, object_row
+from graspdiagram.values import Demonstration, LearnedObject, ParallelGrasp
 
 if TYPE_CHECKING:
     from graspdiagram.store.db import ObjectStore
@@ -143,10 +143,8 @@ def _read_demo(zf: zipfile.ZipFile, entry: dict) -> tuple[Demonstration, bytes |
 
 
 def import_archive(store: "ObjectStore", path: Path, replace: bool = False) -> list[str]:
-    from graspdiagram.store import db
-
     objects, demos = read_archive(path)
-    object_rows = [db._object_row(obj) for obj in objects]
+    object_rows = [object_row(obj) for obj in objects]
     folded = [obj.name.casefold() for obj in objects]
     if len(set(folded)) != len(folded):
         raise StoreError(f"export {path} names one object twice", "re-export it from a store")
@@ -175,7 +173,7 @@ def import_archive(store: "ObjectStore", path: Path, replace: bool = False) -> l
                     write_bytes(target, weights, durable=True)
                     written.append(target)
                     demo.weights_path = str(target)
-                store._put_demonstration(conn, db._demo_row(demo))
+                store._put_demonstration(conn, demo_row(demo))
     except BaseException:
         for target in written:
             target.unlink(missing_ok=True)

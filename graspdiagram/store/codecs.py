@@ -9,6 +9,7 @@ from __future__ import annotations
 import io
 import json
 
+import cv2
 import numpy as np
 
 from graspdiagram.errors import StoreError
@@ -39,8 +40,6 @@ def decode_array(blob: bytes) -> np.ndarray:
 
 def encode_rgb_png(image: np.ndarray) -> bytes:
     """An (h, w, 3) uint8 RGB image as PNG bytes."""
-    import cv2
-
     image = np.asarray(image)
     if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8 or image.size == 0:
         raise StoreError(
@@ -54,8 +53,6 @@ def encode_rgb_png(image: np.ndarray) -> bytes:
 
 
 def decode_rgb_png(blob: bytes) -> np.ndarray:
-    import cv2
-
     bgr = cv2.imdecode(np.frombuffer(blob, np.uint8), cv2.IMREAD_COLOR)
     if bgr is None:
         raise StoreError(
@@ -67,8 +64,6 @@ def decode_rgb_png(blob: bytes) -> np.ndarray:
 
 def encode_mask_png(mask: np.ndarray) -> bytes:
     """An (h, w) bool mask as an 8-bit PNG (0 / 255)."""
-    import cv2
-
     mask = np.asarray(mask)
     if mask.ndim != 2 or mask.size == 0:
         raise StoreError(
@@ -82,8 +77,6 @@ def encode_mask_png(mask: np.ndarray) -> bytes:
 
 
 def decode_mask_png(blob: bytes) -> np.ndarray:
-    import cv2
-
     gray = cv2.imdecode(np.frombuffer(blob, np.uint8), cv2.IMREAD_GRAYSCALE)
     if gray is None:
         raise StoreError(

@@ -27,22 +27,21 @@ import numpy as np
 
 from graspdiagram import paths
 from graspdiagram.errors import StoreError
-from graspdiagram.perception.types import ParallelGrasp
-from graspdiagram.store import codecs, schema
-from graspdiagram.store.records import Demonstration, LearnedObject
+from graspdiagram.store import archive, codecs, schema
+from graspdiagram.store.rows import (
+    DEMO_COLUMNS,
+    OBJECT_COLUMNS,
+    check_embedding,
+    check_name,
+    demo_from_row,
+    demo_row,
+    object_from_row,
+    object_row,
+)
+from graspdiagram.values import Demonstration, LearnedObject
 
 BUSY_TIMEOUT_S = 30.0
 BEGIN_RETRIES = 5
-METHODS = ("imitation", "single-demo")
-
-_OBJECT_COLUMNS = (
-    "id, name, name_embedding, embedding_model, image_png, mask_png, principal_axis, method, "
-    "hand_landmarks, grasp_X_FG, grasp_width, grasp_frame, grasp_extra, learned_at, extra"
-)
-_DEMO_COLUMNS = (
-    "id, object_name, arm, X_WHover, X_WGrasp, gripper_width, gripper_force, hover_png, "
-    "weights_path, recorded_at, extra"
-)
 _RESTORE_FIX = (
     "the file was not changed; restore the store from an export (graspdiagram objects import "
     "FILE --store NEW.db), or move the file away to start an empty store at that path"
@@ -226,7 +225,7 @@ class ObjectStore:
         its demonstrations kept). A learned_at of 0 is set to now."""
         if not obj.learned_at:
             obj.learned_at = time.time()
-        row = _object_row(obj)
+        row = object_row(obj)
         with self._writing() as conn:
             obj.id = self._put_object(conn, row, replace)
         return obj.id
@@ -242,21 +241,21 @@ class ObjectStore:
         if existing:
             conn.execute("DELETE FROM objects WHERE id = ?", (existing[0],))
             cursor = conn.execute(
-                f"INSERT INTO objects ({_OBJECT_COLUMNS}) VALUES ({', '.join('?' * 15)})",
+                f"INSERT INTO objects ({OBJECT_COLUMNS}) VALUES ({', '.join('?' * 15)})",
                 (existing[0], *row))
         else:
             cursor = conn.execute(
-                f"INSERT INTO objects ({_OBJECT_COLUMNS.removeprefix('id, ')}) "
+                f"INSERT INTO objects ({OBJECT_COLUMNS.removeprefix('id, ')}) "
                 f"VALUES ({', '.join('?' * 14)})", row)
         return int(cursor.lastrowid)
 
     def get_object(self, name_or_id: str | int) -> LearnedObject:
         """One object by name (any case) or id; a string of digits that is no name is an id."""
         with self._reading() as conn:
-            row = self._find_object_row(conn, name_or_id, f"SELECT {_OBJECT_COLUMNS} FROM objects")
+            row = self._find_object_row(conn, name_or_id, f"SELECT {OBJECT_COLUMNS} FROM objects")
             if row is None:
                 raise self._unknown(conn, name_or_id)
-        return _object_from_row(row)
+        return object_from_row(row)
 
     def _find_object_row(self, conn, name_or_id, select: str):
         if isinstance(name_or_id, (int, np.integer)):
@@ -278,8 +277,8 @@ class ObjectStore:
 
     def list_objects(self) -> list[LearnedObject]:
         with self._reading() as conn:
-            rows = conn.execute(f"SELECT {_OBJECT_COLUMNS} FROM objects ORDER BY id").fetchall()
-        return [_object_from_row(row) for row in rows]
+            rows = conn.execute(f"SELECT {OBJECT_COLUMNS} FROM objects ORDER BY id").fetchall()
+        return [object_from_row(row) for row in rows]
 
     def object_names(self) -> list[str]:
         with self._reading() as conn:
@@ -311,10 +310,10 @@ class ObjectStore:
                       embedding_model: str | None = None) -> None:
         """Renames an object (and its demonstrations). The name embedding is replaced by
         `new_embedding` when given; otherwise the old one stays (the caller's choice)."""
-        new = _check_name(new)
+        new = check_name(new)
         emb_blob = None
         if new_embedding is not None:
-            emb_blob = codecs.encode_array(_check_embedding(new_embedding))
+            emb_blob = codecs.encode_array(check_embedding(new_embedding))
         with self._writing() as conn:
             row = self._find_object_row(conn, old, "SELECT id, name FROM objects")
             old_name = row[1] if row else str(old).strip()
@@ -358,7 +357,7 @@ class ObjectStore:
         A recorded_at of 0 is set to now."""
         if not demo.recorded_at:
             demo.recorded_at = time.time()
-        row = _demo_row(demo)
+        row = demo_row(demo)
         with self._writing() as conn:
             demo.id = self._put_demonstration(conn, row)
         return demo.id
@@ -366,13 +365,13 @@ class ObjectStore:
     @staticmethod
     def _put_demonstration(conn: sqlite3.Connection, row: tuple) -> int:
         cursor = conn.execute(
-            f"INSERT INTO demonstrations ({_DEMO_COLUMNS.removeprefix('id, ')}) "
+            f"INSERT INTO demonstrations ({DEMO_COLUMNS.removeprefix('id, ')}) "
             f"VALUES ({', '.join('?' * 10)})", row)
         return int(cursor.lastrowid)
 
     def get_demonstration(self, demo_id: int) -> Demonstration:
         with self._reading() as conn:
-            row = conn.execute(f"SELECT {_DEMO_COLUMNS} FROM demonstrations WHERE id = ?",
+            row = conn.execute(f"SELECT {DEMO_COLUMNS} FROM demonstrations WHERE id = ?",
                                (int(demo_id),)).fetchone()
             if row is None:
                 ids = [r[0] for r in conn.execute("SELECT id FROM demonstrations ORDER BY id")]
@@ -381,7 +380,7 @@ class ObjectStore:
                     + (", ".join(map(str, ids)) if ids else "none"),
                     "list them with graspdiagram objects show NAME",
                 )
-        return _demo_from_row(row)
+        return demo_from_row(row)
 
     def list_demonstrations(self, object_name: str | None = None,
                             arm: str | None = None) -> list[Demonstration]:
@@ -394,9 +393,9 @@ class ObjectStore:
             params.append(arm)
         where = (" WHERE " + " AND ".join(clauses)) if clauses else ""
         with self._reading() as conn:
-            rows = conn.execute(f"SELECT {_DEMO_COLUMNS} FROM demonstrations{where} ORDER BY id",
+            rows = conn.execute(f"SELECT {DEMO_COLUMNS} FROM demonstrations{where} ORDER BY id",
                                 params).fetchall()
-        return [_demo_from_row(row) for row in rows]
+        return [demo_from_row(row) for row in rows]
 
     def set_demonstration_weights(self, demo_id: int, weights_path: str) -> None:
         """Records the trained weights of a demonstration (stored as an absolute path)."""
@@ -433,26 +432,22 @@ class ObjectStore:
         with self._reading() as conn:
             conn.execute("BEGIN")
             try:
-                objects = conn.execute(f"SELECT {_OBJECT_COLUMNS} FROM objects ORDER BY id").fetchall()
-                demos = conn.execute(f"SELECT {_DEMO_COLUMNS} FROM demonstrations ORDER BY id").fetchall()
+                objects = conn.execute(f"SELECT {OBJECT_COLUMNS} FROM objects ORDER BY id").fetchall()
+                demos = conn.execute(f"SELECT {DEMO_COLUMNS} FROM demonstrations ORDER BY id").fetchall()
             finally:
                 conn.execute("COMMIT")
-        return [_object_from_row(r) for r in objects], [_demo_from_row(r) for r in demos]
+        return [object_from_row(r) for r in objects], [demo_from_row(r) for r in demos]
 
     # ---- export / import --------------------------------------------------------------------
 
     def export(self, path: str | Path) -> None:
         """Writes every object and demonstration (and bundled weights) to one zip file,
         atomically. Cached arrays are left out (they are recomputed)."""
-        from graspdiagram.store import archive
-
         archive.export_store(self, Path(path))
 
     def import_from(self, path: str | Path, replace: bool = False) -> list[str]:
         """Adds the objects and demonstrations of an export, all or nothing; returns the
         object names. A name already here is a StoreError unless `replace`."""
-        from graspdiagram.store import archive
-
         return archive.import_archive(self, Path(path), replace=replace)
 
     # ---- lifetime ---------------------------------------------------------------------------
@@ -471,111 +466,3 @@ class ObjectStore:
 
     def __repr__(self) -> str:
         return f"ObjectStore({str(self.path)!r})"
-
-
-# ---- rows <-> records -------------------------------------------------------------------------
-
-
-def _check_name(name: str) -> str:
-    name = " ".join(str(name).split())
-    if not name:
-        raise StoreError("an object name must not be empty", "give the object a name")
-    return name
-
-
-def _check_embedding(embedding: np.ndarray) -> np.ndarray:
-    vector = np.asarray(embedding, dtype=np.float32)
-    if vector.ndim != 1 or vector.size == 0 or not np.all(np.isfinite(vector)):
-        raise StoreError(
-            f"a name embedding must be a finite 1-D vector, got shape {vector.shape}",
-            "encode the name with graspdiagram.language.semantic.SentenceEncoder",
-        )
-    return vector
-
-
-def _check_transform(X: np.ndarray, what: str) -> np.ndarray:
-    X = np.asarray(X, dtype=np.float64)
-    if X.shape != (4, 4) or not np.all(np.isfinite(X)):
-        raise StoreError(f"{what} must be a finite (4, 4) transform, got shape {X.shape}",
-                         "pass a homogeneous transform, e.g. RigidTransform.GetAsMatrix4()")
-    return X
-
-
-def _object_row(obj: LearnedObject) -> tuple:
-    name = _check_name(obj.name)
-    embedding = _check_embedding(obj.name_embedding)
-    image = np.asarray(obj.image_rgb)
-    mask = np.asarray(obj.mask)
-    if mask.shape != image.shape[:2]:
-        raise StoreError(f"object {name!r}: mask {mask.shape} and image {image.shape} differ in size",
-                         "pass the mask of the segmented image, same height and width")
-    if obj.method not in METHODS:
-        raise StoreError(f"object {name!r}: method {obj.method!r} is not one of {METHODS}",
-                         "set method to 'imitation' or 'single-demo'")
-    hand = None
-    if obj.hand_landmarks_O is not None:
-        landmarks = np.asarray(obj.hand_landmarks_O, dtype=np.float64)
-        if landmarks.ndim != 2 or landmarks.shape[1] != 3:
-            raise StoreError(f"object {name!r}: hand landmarks must be (21, 3), got {landmarks.shape}",
-                             "pass the 21 MediaPipe key points in the object frame")
-        hand = codecs.encode_array(landmarks)
-    X_FG = width = frame = grasp_extra = None
-    if obj.grasp is not None:
-        X_FG = codecs.encode_array(_check_transform(obj.grasp.X_FG, f"object {name!r}: grasp X_FG"))
-        width, frame = float(obj.grasp.width), str(obj.grasp.frame)
-        grasp_extra = codecs.encode_json(obj.grasp.extra)
-    return (
-        name, codecs.encode_array(embedding), str(obj.embedding_model),
-        codecs.encode_rgb_png(image), codecs.encode_mask_png(mask), float(obj.principal_axis),
-        obj.method, hand, X_FG, width, frame, grasp_extra, float(obj.learned_at),
-        codecs.encode_json(obj.extra),
-    )
-
-
-def _object_from_row(row) -> LearnedObject:
-    (oid, name, emb, emb_model, image_png, mask_png, axis, method, hand, X_FG, width, frame,
-     grasp_extra, learned_at, extra) = row
-    grasp = None
-    if X_FG is not None:
-        grasp = ParallelGrasp(X_FG=codecs.decode_array(X_FG), width=float(width),
-                              frame=frame or "object", extra=codecs.decode_json(grasp_extra))
-    return LearnedObject(
-        name=name,
-        name_embedding=codecs.decode_array(emb).astype(np.float32),
-        image_rgb=codecs.decode_rgb_png(image_png),
-        mask=codecs.decode_mask_png(mask_png),
-        principal_axis=float(axis),
-        method=method,
-        hand_landmarks_O=None if hand is None else codecs.decode_array(hand),
-        grasp=grasp,
-        learned_at=float(learned_at),
-        embedding_model=emb_model,
-        extra=codecs.decode_json(extra),
-        id=int(oid),
-    )
-
-
-def _demo_row(demo: Demonstration) -> tuple:
-    name = _check_name(demo.object_name)
-    if not str(demo.arm).strip():
-        raise StoreError("a demonstration needs its arm ('panda' or 'gen3')", "set Demonstration.arm")
-    return (
-        name, str(demo.arm),
-        codecs.encode_array(_check_transform(demo.X_WHover, "X_WHover")),
-        codecs.encode_array(_check_transform(demo.X_WGrasp, "X_WGrasp")),
-        float(demo.gripper_width), float(demo.gripper_force),
-        codecs.encode_rgb_png(demo.hover_rgb),
-        None if demo.weights_path is None else str(demo.weights_path),
-        float(demo.recorded_at), codecs.encode_json(demo.extra),
-    )
-
-
-def _demo_from_row(row) -> Demonstration:
-    (did, name, arm, X_WHover, X_WGrasp, width, force, hover_png, weights, recorded_at, extra) = row
-    return Demonstration(
-        object_name=name, arm=arm,
-        X_WHover=codecs.decode_array(X_WHover), X_WGrasp=codecs.decode_array(X_WGrasp),
-        gripper_width=float(width), gripper_force=float(force),
-        hover_rgb=codecs.decode_rgb_png(hover_png), weights_path=weights,
-        recorded_at=float(recorded_at), extra=codecs.decode_json(extra), id=int(did),
-    )

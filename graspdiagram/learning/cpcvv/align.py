@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 
@@ -27,8 +28,6 @@ class AxisPose:
 
 def mask_axis(mask: np.ndarray) -> AxisPose:
     """Principal (inertia) axis of a binary mask (image moments up to third order)."""
-    import cv2
-
     m = np.ascontiguousarray(np.asarray(mask, bool), dtype=np.uint8)
     mo = cv2.moments(m, binaryImage=True)
     n = mo["m00"]
@@ -60,8 +59,6 @@ def canonical_rotation(mask: np.ndarray) -> float:
 def rotate_crop(rgb: np.ndarray, mask: np.ndarray, rotation: float) -> tuple[np.ndarray, np.ndarray]:
     """Rotates a masked crop by `rotation` (rad, +u toward +v) about the mask centroid and
     returns the tight crop of the rotated mask (background zero)."""
-    import cv2
-
     mask = np.asarray(mask, bool)
     h, w = mask.shape
     pose = mask_axis(mask)

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
+import torch
 
 from graspdiagram.data.fss import masked_crop
 from graspdiagram.learning.cpcvv.align import align_canonical, canonical_rotation, rotate_crop
@@ -39,8 +41,6 @@ class AugmentConfig:
 def square_input(crop_rgb: np.ndarray, crop_mask: np.ndarray, size: int, fill: float = 0.95,
                  shift: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
     """Places a masked crop in a size x size black square, its longer side = fill x size."""
-    import cv2
-
     h, w = crop_mask.shape
     s = fill * size / max(h, w)
     nw, nh = max(1, int(round(w * s))), max(1, int(round(h * s)))
@@ -78,8 +78,6 @@ def _photometric_lut(rng: np.random.Generator, cfg: AugmentConfig, mean: np.ndar
 def augmented_input(rgb: np.ndarray, mask: np.ndarray, size: int, rng: np.random.Generator,
                     cfg: AugmentConfig = AugmentConfig()) -> np.ndarray:
     """One random training view of (rgb, mask): full image in, square net input out."""
-    import cv2
-
     m = np.asarray(mask, bool)
     if not m.any():
         raise ValueError("empty mask")
@@ -128,6 +126,4 @@ def augmented_input(rgb: np.ndarray, mask: np.ndarray, size: int, rng: np.random
 
 def to_tensor(batch_uint8: np.ndarray):
     """(N, S, S, 3) uint8 -> (N, 3, S, S) uint8 torch tensor (normalising happens in the net)."""
-    import torch
-
     return torch.from_numpy(np.ascontiguousarray(batch_uint8)).permute(0, 3, 1, 2).contiguous()

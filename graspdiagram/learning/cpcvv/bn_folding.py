@@ -8,6 +8,7 @@ trained nets when it is built (siamese.py), while the nets it was given keep the
 
 from __future__ import annotations
 
+from efficientnet_lite_pytorch.model import MBConvBlock
 from torch import nn
 from torch.nn.utils.fusion import fuse_conv_bn_weights, fuse_linear_bn_weights
 
@@ -40,8 +41,6 @@ def fold_batch_norms(module: nn.Module) -> nn.Module:
     adjacent (Conv2d, BatchNorm2d) or (Linear, BatchNorm1d) in an nn.Sequential, and the pairs
     of EfficientNet MBConv blocks. Any other batch norm stays (and still computes the same).
     Returns the module in eval mode: folded norms no longer train."""
-    from efficientnet_lite_pytorch.model import MBConvBlock
-
     module.eval()
     for m in list(module.modules()):
         if isinstance(m, MBConvBlock):

@@ -13,10 +13,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from graspdiagram.learning.cpcvv import voting
 from graspdiagram.learning.cpcvv.align import canonical_rotation
 from graspdiagram.learning.cpcvv.augment import net_input, to_tensor
+from graspdiagram.learning.cpcvv.weights import WEIGHTS_FILE, default_weights_dir, load_ensemble
 
 
 @dataclass
@@ -31,8 +33,6 @@ class CPCVVMatcher:
     """A loaded ensemble plus the preprocessing the nets were trained with."""
 
     def __init__(self, ensemble, card: dict, device: str = "cpu", threads: int | None = 2):
-        import torch
-
         if threads:
             torch.set_num_threads(threads)
         self.ensemble = ensemble.to(device).eval()
@@ -44,8 +44,6 @@ class CPCVVMatcher:
     @classmethod
     def from_weights(cls, folder: Path | None = None, device: str = "cpu",
                      backbone_weights: str | None = None, threads: int | None = 2) -> "CPCVVMatcher":
-        from graspdiagram.learning.cpcvv.weights import WEIGHTS_FILE, default_weights_dir, load_ensemble
-
         folder = Path(folder) if folder else default_weights_dir()
         ens, card = load_ensemble(folder, backbone_weights, device)
         h = hashlib.sha256((folder / WEIGHTS_FILE).read_bytes()).hexdigest()[:16]
@@ -72,8 +70,6 @@ class CPCVVMatcher:
     def match(self, candidates: list[tuple[np.ndarray, np.ndarray]], support: np.ndarray,
               support_masks: list[np.ndarray]) -> MatchScores:
         """Scores N candidate crops against C stored objects with features support (k, C, D)."""
-        import torch
-
         n, c = len(candidates), support.shape[1]
         if n == 0 or c == 0:
             k = self.ensemble.k

@@ -1,6 +1,6 @@
 """CP-CVV training (paper Sec. III-B, IV): k Siamese nets, net i trained on T_i = lambda - V_i
-and validated on V_i; BCE loss, Adam lr 1e-4, augmentation; best checkpoint by validation
-loss; a training-curve PNG per net.
+and validated on V_i; BCE loss, Adam, augmentation; best checkpoint by validation loss. The
+loop only: the card is card.py's, the curves curves.py's, the held-out test the bench's.
 
 For speed on a CPU the frozen trunk runs once per image VIEW, not once per training step:
 every training image gets `views_per_image` views (view 0 clean, the others augmented), the
@@ -13,18 +13,24 @@ from __future__ import annotations
 
 import copy
 import math
-import platform
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
+import torch
+from tqdm import tqdm
 
-from graspdiagram.atomic import replacing
 from graspdiagram.data.fss import FssClass, load_pair, scan_fss, split_classes
+from graspdiagram.errors import GraspDiagramError
 from graspdiagram.learning.cpcvv import oneshot
 from graspdiagram.learning.cpcvv.augment import AugmentConfig, augmented_input, net_input, to_tensor
+from graspdiagram.learning.cpcvv.backbones import build_backbone
+from graspdiagram.learning.cpcvv.card import make_card
+from graspdiagram.learning.cpcvv.curves import plot_curves
+from graspdiagram.learning.cpcvv.siamese import SiameseNet
 from graspdiagram.learning.cpcvv.slots import SlotPartition, partition_classes
+from graspdiagram.learning.cpcvv.weights import save_ensemble
 
 
 @dataclass
@@ -51,14 +57,12 @@ class TrainConfig:
     device: str = "auto"
     threads: int = 2
     save_half: bool = False
-    colour: str = "hs_soft"  # colour descriptor appended to the CNN features (backbones.COLOUR_DESCRIPTORS)
+    colour: str = "hs_soft"  # colour descriptor appended to the CNN features (catalog.COLOUR_DESCRIPTORS)
     # "random" (the paper's): independent pairs, half positive, two images each.
     # "in_batch": each step embeds batch_size images (2 of each of batch_size/2 classes); every
     # image is paired with its class mate, with the `hard_negatives` other-class images of the
     # batch nearest to it in the net's current feature space and with `random_negatives`
-    # others; an epoch embeds half the images. Measured against "random" on the shipped data
-    # (models/cpcvv/README.md): +0.4 points soft on held-out synthetic classes, -1.5 on
-    # random_urdfs, and far fewer true matches above the 0.9 threshold. Not the default.
+    # others; an epoch embeds half the images. Not the default (models/cpcvv/README.md).
     pairing: str = "random"
     hard_negatives: int = 3
     random_negatives: int = 3
@@ -80,13 +84,9 @@ class ViewCache:
 
 
 def _device(name: str):
-    import torch
-
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     if name == "cuda" and not torch.cuda.is_available():
-        from graspdiagram.errors import GraspDiagramError
-
         raise GraspDiagramError("--device cuda asked for, but torch sees no CUDA device",
                                 "use --device cpu or auto")
     return torch.device(name)
@@ -95,9 +95,6 @@ def _device(name: str):
 def build_view_cache(classes: list[FssClass], trunk, cfg: TrainConfig, views: int, device,
                      desc: str = "views", progress: bool = True) -> ViewCache:
     """Runs the frozen trunk over `views` views of every image (view 0 clean)."""
-    import torch
-    from tqdm import tqdm
-
     items = [(ci, img, msk) for ci, c in enumerate(classes) for img, msk in zip(c.images, c.masks)]
     feats, labels, paths = None, [], []
     chunk = 32
@@ -194,8 +191,6 @@ def in_batch_loss(net, feats, labels: np.ndarray, hard: int, rand: int, rng: np.
     """Class-balanced BCE over the batch's pairs (in_batch_pairs): the positives' mean and the
     negatives' mean weigh half each, as with half-positive random pairs. Returns
     (loss, positive-pair accuracy, negative-pair accuracy)."""
-    import torch
-
     emb = net.embed(feats)
     i, j, same = in_batch_pairs(emb.detach(), labels, hard, rand, rng)
     logit = net.head(emb[torch.from_numpy(i)], emb[torch.from_numpy(j)])
@@ -208,8 +203,6 @@ def in_batch_loss(net, feats, labels: np.ndarray, hard: int, rand: int, rng: np.
 
 
 def _pair_batches(cache_feats, pairs, batch_size, device):
-    import torch
-
     ia, va, ib, vb, y = pairs
     for s in range(0, len(y), batch_size):
         sl = slice(s, s + batch_size)
@@ -220,8 +213,6 @@ def _pair_batches(cache_feats, pairs, batch_size, device):
 
 def take(feats: tuple, images: np.ndarray, views, device) -> tuple:
     """The cached trunk outputs of the given (image, view) pairs, on the device."""
-    import torch
-
     i = torch.from_numpy(np.asarray(images))
     v = torch.from_numpy(np.asarray(views)) if not np.isscalar(views) else views
     return tuple(f[i, v].to(device) for f in feats)
@@ -230,11 +221,6 @@ def take(feats: tuple, images: np.ndarray, views, device) -> tuple:
 def train_one_net(i: int, part: SlotPartition, cache: ViewCache, backbone, cfg: TrainConfig,
                   device, progress: bool = True) -> tuple[object, dict]:
     """Trains net i on T_i, keeps the weights of the epoch with the lowest loss on V_i."""
-    import torch
-    from tqdm import tqdm
-
-    from graspdiagram.learning.cpcvv.siamese import SiameseNet
-
     torch.manual_seed(cfg.seed * 1000 + i)
     rng = np.random.default_rng([cfg.seed, 7, i])
     name_to_idx = {n: j for j, n in enumerate(cache.class_names)}
@@ -277,8 +263,6 @@ def train_one_net(i: int, part: SlotPartition, cache: ViewCache, backbone, cfg: 
 
 def _random_pair_epoch(net, opt, cache, train_index, cfg, V, rng, device, bar):
     """One epoch of independent pairs; returns (mean BCE, pair accuracy)."""
-    import torch
-
     pairs = sample_pairs(train_index, cfg.pairs_per_epoch, V, rng)
     tot, correct, n = 0.0, 0, 0
     for a, b, y in _pair_batches(cache.features, pairs, cfg.batch_size, device):
@@ -313,8 +297,6 @@ def _in_batch_epoch(net, opt, cache, train_index, cfg, steps, V, rng, device, ba
 def validate(net, cache: ViewCache, class_idx: np.ndarray, pairs, ways: int, rng, device):
     """(BCE loss, accuracy) on the fixed validation pairs and `ways`-way one-shot accuracy,
     all from one pass of the net over the clean views of the validation images."""
-    import torch
-
     sel = np.nonzero(np.isin(cache.labels, class_idx))[0]
     net.eval()
     with torch.no_grad():
@@ -338,40 +320,11 @@ def validate(net, cache: ViewCache, class_idx: np.ndarray, pairs, ways: int, rng
     return loss, acc, oneshot_acc
 
 
-def plot_curves(summary: dict, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    h = summary["history"]
-    ep = np.arange(1, len(h["train_loss"]) + 1)
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.4))
-    ax1.plot(ep, h["train_loss"], label="train")
-    ax1.plot(ep, h["val_loss"], label="validation")
-    ax1.axvline(summary["best_epoch"], color="grey", ls=":", label="kept")
-    ax1.set(xlabel="epoch", ylabel="BCE loss", title=f"net {summary['net'] + 1}: loss")
-    ax1.legend()
-    ax2.plot(ep, h["train_acc"], label="train pairs")
-    ax2.plot(ep, h["val_acc"], label="val pairs")
-    ax2.plot(ep, h["val_oneshot"], label="val one-shot")
-    ax2.set(xlabel="epoch", ylabel="accuracy", ylim=(0.4, 1.01), title="accuracy")
-    ax2.legend()
-    fig.tight_layout()
-    with replacing(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=90)
-    plt.close(fig)
-
-
 def train_cpcvv(data_root: Path, out_dir: Path, cfg: TrainConfig, command: str = "",
                 progress: bool = True) -> dict:
-    """The whole CP-CVV training: split, slots, view cache, k nets, card. Returns the card."""
-    import torch
-
-    from graspdiagram.learning.cpcvv.backbones import build_backbone
-    from graspdiagram.atomic import write_json
-    from graspdiagram.learning.cpcvv.weights import CARD_FILE, CARD_FORMAT, CARD_VERSION, save_ensemble
-
+    """The whole CP-CVV training: split, slots, view cache, k nets; writes the weights, the
+    curves and the card (card.py) to out_dir and returns the card. Testing the saved nets on
+    the held-out classes is the bench's (bench/cpcvv.py), which the train command runs next."""
     t0 = time.time()
     torch.set_num_threads(cfg.threads)
     device = _device(cfg.device)
@@ -398,61 +351,8 @@ def train_cpcvv(data_root: Path, out_dir: Path, cfg: TrainConfig, command: str =
     t_train = time.time() - t0 - t_cache
     del cache
 
-    card = {
-        "format": CARD_FORMAT,
-        "version": CARD_VERSION,
-        "k": cfg.k,
-        "network": {
-            "backbone": backbone.name, "freeze": backbone.freeze,
-            "backbone_weights": cfg.backbone_weights, "backbone_sha256": backbone.weights_sha256,
-            "backbone_source": backbone.weights_source, "feature_dim": backbone.feature_dim,
-            "input_size": cfg.input_size, "dropout": cfg.dropout,
-            "colour": cfg.colour, "colour_dim": backbone.colour_dim,
-            "projection": cfg.projection,
-            "head": "product -> Dropout/Linear(512)/BN/ReLU -> Dropout/Linear(64)/BN/Sigmoid -> Dropout/Linear(1)/Sigmoid",
-            "output": "P(same object)",
-        },
-        "data": _data_info(data_root, len(classes)),
-        "split": {"seed": split.seed, "test_fraction": split.test_fraction,
-                  "test_classes": list(split.test), "train_classes": len(split.train),
-                  "slot_seed": part.seed, "slots": [list(s) for s in part.slots]},
-        "train_config": {k: v for k, v in asdict(cfg).items() if k != "augment"},
-        "augment": asdict(cfg.augment),
-        "command": command,
-        "validation": [{k: v for k, v in s.items() if k != "history"} for s in summaries],
-        "history": [s["history"] for s in summaries],
-        "timing_s": {"trunk_views": round(t_cache, 1), "training": round(t_train, 1)},
-        "environment": {"torch": torch.__version__, "device": str(device), "threads": cfg.threads,
-                        "python": platform.python_version()},
-    }
+    card = make_card(asdict(cfg), backbone, data_root, len(classes), split, part, summaries,
+                     timing_s={"trunk_views": round(t_cache, 1), "training": round(t_train, 1)},
+                     device=device, command=command)
     save_ensemble(out_dir, nets, card, half=cfg.save_half)
-    card["test"] = _evaluate_held_out(data_root, out_dir, len(split.test), progress)
-    write_json(out_dir / CARD_FILE, card, indent=1)
     return card
-
-
-def _evaluate_held_out(data_root: Path, out_dir: Path, n_test: int, progress: bool) -> dict:
-    """One-shot accuracy of the saved ensemble on the held-out test classes (bench cpcvv)."""
-    from graspdiagram.bench.cpcvv import BenchConfig, run_bench
-
-    ways = min(15, n_test)
-    if ways < 2:
-        return {}
-    r = run_bench(data_root, out_dir, BenchConfig(ways=ways), progress=progress)
-    keep = ("classes", "queries", "ways", "rounds", "accuracy_single", "accuracy_soft", "accuracy_hard",
-            "accuracy_per_net", "threshold", "ms_per_query")
-    return {k: r[k] for k in keep}
-
-
-def _data_info(root: Path, n_classes: int) -> dict:
-    import json
-
-    info = {"root": str(root), "classes": n_classes}
-    manifest = root / "render_manifest.json"
-    if manifest.is_file():
-        m = json.loads(manifest.read_text())
-        for key in ("generator", "generator_version", "generator_seed", "classes_requested", "command"):
-            if key in m:
-                info[key] = m[key]
-        info["render_config"] = m.get("render_config")
-    return info

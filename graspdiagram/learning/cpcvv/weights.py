@@ -12,8 +12,15 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+
 from graspdiagram.atomic import replacing, write_json
 from graspdiagram.errors import ModelFileError
+from graspdiagram.learning.cpcvv.backbones import build_backbone
+from graspdiagram.learning.cpcvv.siamese import CPCVVEnsemble, SiameseNet
+from graspdiagram.paths import models_dir
 
 WEIGHTS_FILE = "cpcvv.safetensors"
 CARD_FILE = "card.json"
@@ -23,16 +30,11 @@ DEFAULT_DIR = "cpcvv"  # under models/
 
 
 def default_weights_dir() -> Path:
-    from graspdiagram.paths import models_dir
-
     return models_dir() / DEFAULT_DIR
 
 
 def save_ensemble(folder: Path, nets: list, card: dict, half: bool = False) -> None:
     """Writes the weights (optionally as float16 to save space) and the card."""
-    import torch
-    from safetensors.torch import save_file
-
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     tensors = {}
@@ -79,7 +81,6 @@ def trained_classes(card: dict) -> set[str]:
 
 def load_ensemble(folder: Path | None = None, backbone_weights: str | None = None, device: str = "cpu"):
     """(CPCVVEnsemble in eval mode, card) from a trained folder (default: shipped models/cpcvv)."""
-    from graspdiagram.learning.cpcvv.siamese import CPCVVEnsemble
 
     backbone, nets, card = load_nets(folder, backbone_weights)
     ens = CPCVVEnsemble(backbone.trunk, nets).to(device)
@@ -89,12 +90,6 @@ def load_ensemble(folder: Path | None = None, backbone_weights: str | None = Non
 
 def load_nets(folder: Path | None = None, backbone_weights: str | None = None):
     """(Backbone, the k SiameseNets as saved, card) from a trained folder."""
-    from safetensors import SafetensorError
-    from safetensors.torch import load_file
-
-    from graspdiagram.learning.cpcvv.backbones import build_backbone
-    from graspdiagram.learning.cpcvv.siamese import SiameseNet
-
     folder = Path(folder) if folder else default_weights_dir()
     card = read_card(folder)
     net_cfg = card["network"]

@@ -8,9 +8,10 @@ regions it touches (colour near the drawn pixels' median): the rest of the hand 
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
-from graspdiagram.perception.types import HandLandmarks, MIDDLE_MCP, WRIST
+from graspdiagram.values import MIDDLE_MCP, WRIST, HandLandmarks
 
 BONES = [
     (0, 1), (1, 2), (2, 3), (3, 4),
@@ -33,8 +34,6 @@ def hand_mask_from_landmarks(
     max_growth: float = 4.0,
 ) -> np.ndarray:
     """(H, W) bool mask of the hand; finger_width is a fraction of wrist-to-middle-knuckle."""
-    import cv2
-
     h, w = shape
     px = np.asarray(hand.pixels, float)
     scale = float(np.linalg.norm(px[MIDDLE_MCP] - px[WRIST]))

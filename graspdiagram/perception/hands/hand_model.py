@@ -20,6 +20,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from graspdiagram.atomic import write_text
+
 SKIN_RGBA = (0.89, 0.69, 0.57, 1.0)
 MODEL_NAME = "hand"
 PALM = "palm"
@@ -210,8 +212,6 @@ def hand_sdf() -> str:
 
 
 def write_hand_sdf(path: Path) -> None:
-    from graspdiagram.atomic import write_text
-
     write_text(path, hand_sdf())
 
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from graspdiagram.errors import ModelFileError, PerceptionError
-from graspdiagram.perception.types import NUM_HAND_LANDMARKS, CameraIntrinsics, HandLandmarks
+from graspdiagram.values import NUM_HAND_LANDMARKS, CameraIntrinsics, HandLandmarks
 
 
 @dataclass
@@ -45,7 +45,7 @@ class MediaPipeHandTracker:
 
     def _solution(self):
         if self._hands is None:
-            try:
+            try:  # deferred: seconds to import, and a simulated hand never needs it
                 from mediapipe.python.solutions import hands as mp_hands
             except ImportError as err:  # pragma: no cover - depends on the install
                 raise ModelFileError(

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from graspdiagram.perception.types import WRIST, CameraIntrinsics, HandLandmarks
+from graspdiagram.values import WRIST, CameraIntrinsics, HandLandmarks
 
 
 @dataclass
@@ -64,10 +64,3 @@ class SimHandTracker:
                 points_C=points_C,
             )
         ]
-
-    def detect_in_plant(self, plant, plant_context, hand_instance, X_WC, intrinsics):
-        from graspdiagram.perception.hands.sim_hand import hand_keypoints_W
-
-        return self.landmarks_from_points(
-            hand_keypoints_W(plant, plant_context, hand_instance), X_WC, intrinsics
-        )

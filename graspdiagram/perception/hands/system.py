@@ -17,8 +17,9 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
 from graspdiagram.perception.hands import hand_model
+from graspdiagram.perception.hands.mediapipe_tracker import MediaPipeHandTracker
 from graspdiagram.perception.hands.sim_tracker import SimHandTracker, SimTrackerConfig
-from graspdiagram.perception.types import CameraIntrinsics
+from graspdiagram.values import CameraIntrinsics
 
 
 class _HandTrackerSystem(LeafSystem):
@@ -49,8 +50,6 @@ class _HandTrackerSystem(LeafSystem):
 class MediaPipeHandTrackerSystem(_HandTrackerSystem):
     def __init__(self, intrinsics: CameraIntrinsics | None = None, tracker=None, period: float = 0.1):
         if tracker is None:
-            from graspdiagram.perception.hands.mediapipe_tracker import MediaPipeHandTracker
-
             tracker = MediaPipeHandTracker()
         self.tracker = tracker
         self.intrinsics = intrinsics

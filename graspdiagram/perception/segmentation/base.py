@@ -10,9 +10,10 @@ from __future__ import annotations
 from typing import Protocol, Sequence
 
 import numpy as np
+from scipy.ndimage import find_objects
 
 from graspdiagram.errors import PerceptionError
-from graspdiagram.perception.types import CameraIntrinsics, Segment
+from graspdiagram.values import CameraIntrinsics, Segment
 
 
 class Segmenter(Protocol):
@@ -147,8 +148,6 @@ def segments_from_labels(
     source: str,
 ) -> list[Segment]:
     """One Segment per label value 1..N of a label image, largest first."""
-    from scipy.ndimage import find_objects
-
     out = []
     for k, sl in enumerate(find_objects(labels), start=1):
         if sl is None:

@@ -21,7 +21,8 @@ import numpy as np
 
 from graspdiagram.errors import ModelFileError, PerceptionError
 from graspdiagram.perception.segmentation.base import check_images, make_segment, parse_points
-from graspdiagram.perception.types import CameraIntrinsics, Segment
+from graspdiagram.perception.segmentation.tabletop import TabletopSegmenter
+from graspdiagram.values import CameraIntrinsics, Segment
 
 # image_encoder.pos_embed's last dimension tells the variant apart
 _EMBED_DIM_TO_TYPE = {768: "vit_b", 1024: "vit_l", 1280: "vit_h"}
@@ -44,10 +45,17 @@ class SamConfig:
 
 def load_sam_state_dict(path: Path) -> dict:
     if path.suffix == ".safetensors":
+        from safetensors import SafetensorError  # deferred, like torch below (imports torch)
         from safetensors.torch import load_file
 
-        return load_file(str(path))
-    import torch
+        try:
+            return load_file(str(path))
+        except SafetensorError as err:
+            raise ModelFileError(
+                f"cannot read SAM checkpoint {path} as a safetensors file ({err})",
+                "pass an official SAM checkpoint (sam_vit_b_01ec64.pth, ...) or a .safetensors file",
+            ) from err
+    import torch  # deferred: SAM is optional, and torch costs seconds to import
 
     try:
         state = torch.load(str(path), map_location="cpu", weights_only=True)
@@ -84,7 +92,7 @@ class SamSegmenter:
                 f"SAM checkpoint {path} does not exist",
                 "download a SAM checkpoint once (e.g. sam_vit_b_01ec64.pth) and pass its path",
             )
-        try:
+        try:  # deferred: optional and heavy (imports torch); only when a checkpoint is used
             from segment_anything import SamAutomaticMaskGenerator, SamPredictor, sam_model_registry
         except ImportError as err:  # pragma: no cover - depends on the install
             raise ModelFileError(f"segment-anything is not installed ({err})",
@@ -92,7 +100,13 @@ class SamSegmenter:
         state = load_sam_state_dict(path)
         self.variant = sam_variant(state)
         model = sam_model_registry[self.variant](checkpoint=None)  # its own loader uses pickle
-        model.load_state_dict(state)
+        try:
+            model.load_state_dict(state)
+        except RuntimeError as err:  # missing, unexpected or mis-shaped tensors
+            raise ModelFileError(
+                f"SAM checkpoint {path} does not fit SAM {self.variant} ({str(err).splitlines()[0]})",
+                "pass a complete official SAM checkpoint (sam_vit_b_01ec64.pth, ...), unmodified",
+            ) from err
         model.to(self.config.device).eval()
         self.model = model
         self._predictor = SamPredictor(model)
@@ -107,7 +121,7 @@ class SamSegmenter:
         points: Sequence[Sequence[float]] | None = None,
         exclude_mask: np.ndarray | None = None,
     ) -> list[Segment]:
-        import torch
+        import torch  # deferred: see load_sam_state_dict
 
         rgb, depth = check_images(rgb, depth)
         prompts = parse_points(points, rgb.shape[:2])
@@ -153,7 +167,6 @@ class SamSegmenter:
 
 def make_segmenter(kind: str = "tabletop", checkpoint: str | Path | None = None, warn=None):
     """The segmenter a user asked for. SAM without a checkpoint: a clear note and the default."""
-    from graspdiagram.perception.segmentation.tabletop import TabletopSegmenter
 
     kind = (kind or "tabletop").lower()
     if kind == "tabletop":

@@ -14,7 +14,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
-from graspdiagram.perception.types import CameraIntrinsics
+from graspdiagram.values import CameraIntrinsics
 
 
 class SegmenterSystem(LeafSystem):

@@ -23,21 +23,23 @@ for separated objects on a plain table, weak on clutter and multi-coloured objec
 
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass
 from typing import Sequence
 
 import cv2
 import numpy as np
+from scipy.ndimage import find_objects
 
 from graspdiagram.errors import PerceptionError
 from graspdiagram.perception.segmentation.base import (
     check_images,
-    segments_from_labels,
     parse_points,
+    segments_from_labels,
     select_by_points,
     valid_depth,
 )
-from graspdiagram.perception.types import CameraIntrinsics, Segment
+from graspdiagram.values import CameraIntrinsics, Segment
 
 
 @dataclass
@@ -311,8 +313,6 @@ class TabletopSegmenter:
 
         Greedy, cheapest pair first (a heap; a merge re-scores only the merged region's pairs).
         """
-        import heapq
-
         cfg = self.config
         n = int(regions.max()) + 1
         if n <= 2:
@@ -498,7 +498,6 @@ def _concave(pts, normals, axis: int, offset: int, cos_limit: float) -> np.ndarr
 def _label_boxes(labels: np.ndarray, n: int) -> list:
     """Bounding boxes (row slice, column slice) of labels 1..n; (None, None) where absent."""
     out = [(None, None)] * n
-    from scipy.ndimage import find_objects
 
     objs = find_objects(labels, n)
     for i, sl in enumerate(objs):

@@ -11,8 +11,11 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
 
-from graspdiagram.perception.hands.sim_hand import (
+from graspdiagram.geometry import look_at
+from graspdiagram.perception.hands.sim_tracker import SimHandTracker, SimTrackerConfig
+from graspdiagram.simulated.hand import (
     PinchConfig,
     PinchTarget,
     add_hand,
@@ -21,17 +24,18 @@ from graspdiagram.perception.hands.sim_hand import (
     pinch_target_for_object,
     set_hand_pose,
 )
-from graspdiagram.perception.hands.sim_tracker import SimHandTracker, SimTrackerConfig
-from graspdiagram.perception.types import HandLandmarks
+from graspdiagram.simulated.scenes import ClutterConfig, generate_clutter_scene
+from graspdiagram.station.scene import TabletopImages, render_tabletop
+from graspdiagram.values import INDEX_TIP, THUMB_TIP, HandLandmarks
 
 
 @dataclass
 class SimDemonstration:
     object_name: str
-    X_WO: object  # RigidTransform: the object's true pose
-    X_WC: object  # RigidTransform: the camera (both images)
-    object_images: object  # station.scene.TabletopImages without the hand
-    grasp_images: object  # ... with the hand pinching the object
+    X_WO: RigidTransform  # the object's true pose
+    X_WC: RigidTransform  # the camera (both images)
+    object_images: TabletopImages  # without the hand
+    grasp_images: TabletopImages  # with the hand pinching the object
     hands: list[HandLandmarks]  # what the simulated tracker saw in the grasp image
     keypoints_W: np.ndarray  # (21, 3) the hand's true key points
     target: PinchTarget
@@ -39,8 +43,6 @@ class SimDemonstration:
 
     @property
     def pinch_point_W(self) -> np.ndarray:
-        from graspdiagram.perception.types import INDEX_TIP, THUMB_TIP
-
         return 0.5 * (self.keypoints_W[THUMB_TIP] + self.keypoints_W[INDEX_TIP])
 
 
@@ -55,8 +57,6 @@ def simulate_demonstration(
     hand_pose=None,
 ) -> SimDemonstration:
     """Renders both images; `hand_pose` overrides the pinch (e.g. a hand beside the object)."""
-    from graspdiagram.station.scene import render_tabletop
-
     eye = X_WC.translation()
     target = pinch_target_for_object(object_name, X_WO, tilt_toward=eye, config=pinch)
     pose = hand_pose if hand_pose is not None else default_poser().pose_for(target)
@@ -82,11 +82,6 @@ def simulate_demonstration(
 def random_demonstration(seed: int, names: Sequence[str], n_distractors: int = 2,
                          tracker: SimTrackerConfig | None = None) -> SimDemonstration:
     """A demonstration of a random object at a random pose, seen from a random viewpoint."""
-    from pydrake.math import RigidTransform, RollPitchYaw
-
-    from graspdiagram.perception.segmentation.sim_scenes import ClutterConfig, generate_clutter_scene
-    from graspdiagram.station.scene import look_at
-
     rng = np.random.default_rng(seed)
     name = names[int(rng.integers(len(names)))]
     X_WO = RigidTransform(RollPitchYaw(0, 0, rng.uniform(-math.pi, math.pi)),

@@ -1,4 +1,9 @@
-"""Values that flow between perception systems: camera intrinsics, segments, hand landmarks.
+"""The value types every layer shares: camera intrinsics, segments, hand landmarks, grasps, and
+what the object store holds (learned objects, demonstrations).
+
+Plain dataclasses and constants only (numpy, nothing of graspdiagram): perception makes them,
+registration and single_demo combine them, the store keeps them, so none of those packages has
+to import another to name a value.
 
 Frames follow Drake: camera frame C has +X right, +Y down, +Z forward (optical axis); pixel
 (u, v) counts columns from the left and rows from the top.
@@ -103,3 +108,40 @@ class ParallelGrasp:
     width: float  # metres between the pads when touching the object
     frame: str = "object"  # what F is: "object", "world", "camera"
     extra: dict = field(default_factory=dict)
+
+
+@dataclass
+class LearnedObject:
+    """One object the robot knows (seed 000's registration): name encoding, segmented image and
+    mask, hand landmarks relative to the object, the grasp derived from them."""
+
+    name: str
+    name_embedding: np.ndarray  # (D,) float32, unit norm, from the sentence encoder
+    image_rgb: np.ndarray  # (h, w, 3) uint8: the segmented object, background zero
+    mask: np.ndarray  # (h, w) bool, same size as image_rgb
+    principal_axis: float  # image-plane inertia-axis angle of the mask (rad), for alignment
+    method: str = "imitation"  # "imitation" or "single-demo"
+    hand_landmarks_O: np.ndarray | None = None  # (21, 3) metres, in the object frame O
+    grasp: ParallelGrasp | None = None  # gripper frame G in O, and the width
+    learned_at: float = 0.0  # unix seconds
+    embedding_model: str = ""  # which encoder made name_embedding
+    extra: dict = field(default_factory=dict)  # JSON-serialisable details
+    id: int | None = None
+
+
+@dataclass
+class Demonstration:
+    """One kinesthetic demonstration (seed 001): hover and grasp poses, gripper action, hover
+    camera frame, trained weights."""
+
+    object_name: str
+    arm: str  # "panda" or "gen3"
+    X_WHover: np.ndarray  # (4, 4) grasp frame G at the hover pose, in world
+    X_WGrasp: np.ndarray  # (4, 4) grasp frame G where the gripper closed, in world
+    gripper_width: float  # commanded width at the grasp (metres)
+    gripper_force: float  # commanded force at the grasp (newtons)
+    hover_rgb: np.ndarray  # (H, W, 3) uint8 wrist-camera frame at the hover pose
+    weights_path: str | None = None  # safetensors file trained from this demonstration
+    recorded_at: float = 0.0  # unix seconds
+    extra: dict = field(default_factory=dict)
+    id: int | None = None

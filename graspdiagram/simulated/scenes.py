@@ -9,14 +9,30 @@ collision geometry, so touching objects really touch and nothing interpenetrates
 from __future__ import annotations
 
 import math
+import os
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+import pybullet_data
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import DiagramBuilder
 
 from graspdiagram.atomic import replacing
-from graspdiagram.perception.types import CameraIntrinsics
+from graspdiagram.data.meshes import add_obj_normals
+from graspdiagram.geometry import look_at
+from graspdiagram.scenario import TableConfig
+from graspdiagram.station.scene import (
+    add_object,
+    add_table,
+    default_still_camera,
+    object_body,
+    render_tabletop,
+)
+from graspdiagram.values import CameraIntrinsics
 
 
 @dataclass
@@ -67,19 +83,12 @@ def random_urdf_paths(indices: Sequence[int]) -> list[str]:
     Their OBJ meshes have no normals, which Drake's renderer refuses: pass
     `prepare=renderable_random_urdf` to generate_clutter_scene to copy the chosen ones.
     """
-    import pybullet_data
-
     root = Path(pybullet_data.getDataPath()) / "random_urdfs"
     return [str(root / f"{i:03d}" / f"{i:03d}.urdf") for i in indices]
 
 
 def renderable_random_urdf(path: str) -> str:
     """A copy of a random_urdfs model whose OBJ has normals, in the user's cache folder."""
-    import os
-    import shutil
-
-    from graspdiagram.data.meshes import add_obj_normals
-
     src = Path(path)
     cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
     dst_dir = cache / "graspdiagram" / "random_urdfs_with_normals" / src.parent.name
@@ -142,8 +151,6 @@ def generate_clutter_scene(
         [math.cos(elevation) * math.cos(azimuth), math.cos(elevation) * math.sin(azimuth),
          math.sin(elevation)]
     )
-    from graspdiagram.station.scene import look_at
-
     X_WC = look_at(eye, target)
     table_rgba = [0.62, 0.55, 0.47, 1.0]
     if cfg.randomize_table_colour:
@@ -157,8 +164,6 @@ def touching_scene(names: Sequence[str], seed: int = 0, camera_distance: float =
                    elevation_deg: float = 65.0) -> ClutterScene:
     """The first object in the middle of the table, each next one pushed against the previous
     one until they touch (a known hard case: one piece in depth, two objects)."""
-    from graspdiagram.station.scene import look_at
-
     rng = np.random.default_rng(seed)
     placer = _Placer(list(names))
     placer.set_down(0, np.array([0.5, 0.0]), rng.uniform(-math.pi, math.pi), [])
@@ -179,8 +184,6 @@ def touching_scene(names: Sequence[str], seed: int = 0, camera_distance: float =
 
 def render_scene(scene: ClutterScene, config: ClutterConfig | None = None, add_extra=None,
                  set_extra=None) -> RenderedScene:
-    from graspdiagram.station.scene import TableConfig, default_still_camera, render_tabletop
-
     cfg = config or ClutterConfig()
     camera = default_still_camera(cfg.width, cfg.height, cfg.fov_y_deg)
     table = TableConfig(rgba=list(scene.table_rgba)) if scene.table_rgba else TableConfig()
@@ -209,11 +212,6 @@ class _Placer:
     PARK = 50.0  # objects not placed yet wait far away
 
     def __init__(self, models: Sequence[str]):
-        from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-        from pydrake.systems.framework import DiagramBuilder
-
-        from graspdiagram.station.scene import add_object, add_table, object_body
-
         builder = DiagramBuilder()
         self.plant, self.scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
         table = add_table(self.plant)
@@ -234,8 +232,6 @@ class _Placer:
         return self.plant.GetFreeBodyPose(self.plant_context, self.bodies[i])
 
     def _set(self, i: int, yaw: float, p: np.ndarray) -> None:
-        from pydrake.math import RigidTransform, RollPitchYaw
-
         self.plant.SetFreeBodyPose(self.plant_context, self.bodies[i],
                                    RigidTransform(RollPitchYaw(0.0, 0.0, yaw), p))
 

@@ -15,11 +15,19 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.solvers import Solve
 
 from graspdiagram.errors import PerceptionError
+from graspdiagram.geometry import inverse
+from graspdiagram.paths import model_file
 from graspdiagram.perception.hands import hand_model
-from graspdiagram.perception.types import INDEX_TIP, THUMB_TIP
-from graspdiagram.registration.grasp_from_hand import inverse, pinch_frame
+from graspdiagram.perception.hands.pinch import pinch_frame
+from graspdiagram.station.objects import object_info
+from graspdiagram.values import INDEX_TIP, THUMB_TIP
 
 HAND_MODEL = "hand/hand.sdf"
 
@@ -37,16 +45,11 @@ CURLED = {"mcp": 1.25, "pip": 1.45, "dip": 0.9}
 
 
 def hand_model_path():
-    from graspdiagram.paths import model_file
-
     return model_file(HAND_MODEL)
 
 
 def add_hand(plant, name: str = "hand", X_WH=None):
     """Adds the hand (model instance `name`); welds its palm at X_WH when given (else free)."""
-    from pydrake.math import RigidTransform
-    from pydrake.multibody.parsing import Parser
-
     parser = Parser(plant)
     parser.SetAutoRenaming(True)
     (instance,) = parser.AddModels(str(hand_model_path()))
@@ -75,8 +78,6 @@ class HandPose:
 
 
 def set_hand_pose(plant, context, instance, pose: HandPose) -> None:
-    from pydrake.math import RigidTransform
-
     palm = plant.GetBodyByName(hand_model.PALM, instance)
     if palm.is_floating_base_body():
         plant.SetFreeBodyPose(context, palm, RigidTransform(pose.X_WH))
@@ -123,8 +124,6 @@ def pinch_target_from_grasp(X_WG: np.ndarray, width: float, tilt_toward=None,
 def pinch_target_for_object(name_or_path, X_WO, tilt_toward=None,
                             config: PinchConfig | None = None) -> PinchTarget:
     """The pinch a person would use on a shipped object (its card's reference grasp)."""
-    from graspdiagram.station.objects import object_info
-
     info = object_info(name_or_path)
     X_OG = info.X_OG_reference()
     if X_OG is None or info.card.reference_grasp is None:
@@ -165,9 +164,6 @@ class PinchPoser:
     """Finds a hand pose whose thumb and index tips land on a PinchTarget."""
 
     def __init__(self):
-        from pydrake.math import RigidTransform
-        from pydrake.multibody.plant import MultibodyPlant
-
         self.plant = MultibodyPlant(0.0)
         self.instance = add_hand(self.plant, X_WH=RigidTransform())
         self.plant.Finalize()
@@ -187,9 +183,6 @@ class PinchPoser:
         key = int(round(distance * 2000))  # half-millimetre bins
         if key in self._cache:
             return self._cache[key]
-        from pydrake.multibody.inverse_kinematics import InverseKinematics
-        from pydrake.solvers import Solve
-
         plant, inst = self.plant, self.instance
         ik = InverseKinematics(plant, with_joint_limits=True)
         q = ik.q()
