@@ -291,7 +291,8 @@ def test_an_unsure_first_pass_is_heard_again_in_the_full_window(command_recogniz
 
 def test_sure_means_a_command_on_a_stored_or_listed_name_without_rival():
     from graspdiagram.language.asr import Transcript
-    from graspdiagram.language.rescore import HEARD, KNOWN, LISTED, Candidate, CommandRecognizer
+    from graspdiagram.language.asr import HEARD, KNOWN, LISTED
+    from graspdiagram.language.rescore import Candidate, CommandRecognizer
 
     def sure(kind, intent="pick", obj="mug", ambiguous=()):
         text = f"{intent} the {obj}"
@@ -341,13 +342,57 @@ def test_a_heard_name_has_the_same_prior_as_a_name_put_in_its_place():
     from types import SimpleNamespace
 
     from graspdiagram.language.intent import parse_command
-    from graspdiagram.language.rescore import HEARD, KNOWN, LISTED, CommandRecognizer
+    from graspdiagram.language.asr import HEARD, KNOWN, LISTED
+    from graspdiagram.language.rescore import CommandRecognizer
 
     recognizer = CommandRecognizer(SimpleNamespace(name="stub"), vocabulary=["glue stick", "lipstick", "mug"])
     assert recognizer.kind_of(parse_command("Learn this, glue stick."), known=[]) == LISTED
     assert recognizer.kind_of(parse_command("Learn the ukulele."), known=[]) == HEARD
     assert recognizer.kind_of(parse_command("Pick up the mug."), known=["mug"]) == KNOWN
     assert recognizer.kind_of(parse_command("Pick up the lipstick."), known=["mug"]) == HEARD
+
+
+def test_a_listed_name_gets_its_prior_by_how_it_is_spelt_against_what_was_heard():
+    """The vocabulary's bonus is for correcting a misheard name ("hand rush" -> "hair brush"),
+    not for replacing one the beam heard plainly ("kazoo" -> "keys")."""
+    from types import SimpleNamespace
+
+    from graspdiagram.language.asr import HEARD, KNOWN, LISTED
+    from graspdiagram.language.rescore import (CommandRecognizer, RescoreConfig, command_slots, heard_phrases,
+                                               spelling_similarity)
+
+    config = RescoreConfig(listed_bonus=6.0, listed_zero_similarity=0.3, listed_full_similarity=0.6)
+    assert config.prior(KNOWN, 0.0) == 4.0 and config.prior(HEARD) == 0.0
+    assert config.prior(LISTED, 0.9) == 6.0 and config.prior(LISTED, 0.2) == 0.0
+    assert config.prior(LISTED, 0.45) == pytest.approx(3.0)
+    assert RescoreConfig(listed_zero_similarity=0.0, listed_full_similarity=0.0).prior(LISTED, 0.0) == 6.0
+    assert RescoreConfig(listed_zero_similarity=0.5, listed_full_similarity=0.5).prior(LISTED, 0.49) == 0.0
+
+    hypotheses = ["Robot, memorize the kazoo.", "Robot, remember the hand rush."]
+    heard = heard_phrases(hypotheses, [slot for h in hypotheses for slot in command_slots(h)])
+    assert heard == ["kazoo", "hand rush"]
+    recognizer = CommandRecognizer(SimpleNamespace(name="stub"), config, vocabulary=["keys", "hair brush"])
+    assert spelling_similarity("hair brush", "hand rush") >= 0.6
+    assert recognizer.prior_of("hair brush", LISTED, heard) == 6.0
+    assert recognizer.prior_of("keys", LISTED, heard) == pytest.approx(3.0)  # half: spelt 0.45 alike
+    assert recognizer.prior_of("mug", KNOWN, heard) == 4.0
+
+
+def test_a_chosen_command_says_where_its_object_comes_from_and_its_lead():
+    from types import SimpleNamespace
+
+    from graspdiagram.language.asr import HEARD, LISTED
+    from graspdiagram.language.rescore import Candidate, CommandRecognizer
+
+    recognizer = CommandRecognizer(SimpleNamespace(name="stub"), vocabulary=["candle"])
+    decoding = SimpleNamespace(texts=("Learn the kazoo.",), scores=(-0.3,), no_speech_prob=0.0)
+    heard = Candidate("Learn the kazoo.", "learn", "kazoo", HEARD, -3.0, 0.0)
+    listed = Candidate("Learn the candle.", "learn", "candle", LISTED, -9.5, 5.0)
+    chosen = recognizer.choose(decoding, [heard, listed])
+    assert (chosen.text, chosen.object_kind, chosen.ambiguous) == ("Learn the kazoo.", HEARD, ())
+    assert chosen.margin == pytest.approx(1.5)
+    alone = recognizer.choose(decoding, [heard])
+    assert alone.margin is None and alone.object_kind == HEARD
 
 
 def test_frame_slots_keep_the_wake_word():

@@ -13,7 +13,8 @@ import pytest
 
 from graspdiagram.bench.voice import espeak_path
 from graspdiagram.cli import main
-from graspdiagram.store import Demonstration, LearnedObject, ObjectStore
+from graspdiagram.store import ObjectStore
+from graspdiagram.values import Demonstration, LearnedObject
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -55,8 +56,8 @@ def test_hear_json_against_a_store(tmp_path, store_path, capsys):
     wav = tmp_path / "command.wav"
     subprocess.run([espeak_path(), "-v", "en-us", "-s", "160", "-w", str(wav),
                     "please robot, pick up the screwdriver"], check=True)
-    assert main(["hear", str(wav), "--json", "--store", str(store_path)]) == 0
-    report = json.loads(capsys.readouterr().out)
+    assert main(["hear", str(wav), "--json", "-", "--store", str(store_path)]) == 0
+    report = json.loads(capsys.readouterr().out)  # stdout holds the JSON alone
     assert {"text", "intent", "object", "match", "similarity", "heard", "rescored"} <= set(report)
     assert report["rescored"] is True
     assert (report["intent"], report["object"], report["match"]) == ("pick", "screwdriver", "screwdriver")
@@ -70,12 +71,13 @@ def test_hear_json_against_a_store(tmp_path, store_path, capsys):
     unknown = tmp_path / "unknown.wav"
     subprocess.run([espeak_path(), "-v", "en-us", "-s", "160", "-w", str(unknown),
                     "could you pick up the laptop?"], check=True)
-    assert main(["hear", str(unknown), "--json", "--store", str(store_path)]) == 0
-    report = json.loads(capsys.readouterr().out)
+    assert main(["hear", str(unknown), "--json", str(tmp_path / "unknown.json"), "--store", str(store_path)]) == 0
+    report = json.loads((tmp_path / "unknown.json").read_text())
+    assert f"wrote {tmp_path / 'unknown.json'}" in capsys.readouterr().out  # with the summary lines
     assert report["intent"] == "pick" and report["match"] is None and report["ok"] is False
     assert report["window_s"] == 30.0  # an unknown name is heard again in the full window
     # --first-window 0: one pass, in the full window, even for a sure command
-    assert main(["hear", str(wav), "--json", "--store", str(store_path), "--first-window", "0"]) == 0
+    assert main(["hear", str(wav), "--json", "-", "--store", str(store_path), "--first-window", "0"]) == 0
     assert json.loads(capsys.readouterr().out)["window_s"] == 30.0
     assert "known objects: screwdriver, toy, spoon" in report["message"]
 
@@ -95,12 +97,12 @@ def test_objects_list_show(store_path, tmp_path, capsys):
     assert main(["objects", "list", "--store", str(store_path)]) == 0
     out = capsys.readouterr().out
     assert "3 object(s)" in out and "screwdriver" in out and "demos 1" in out
-    assert main(["objects", "list", "--json", "--store", str(store_path)]) == 0
+    assert main(["objects", "list", "--json", "-", "--store", str(store_path)]) == 0
     listing = json.loads(capsys.readouterr().out)
     assert [o["name"] for o in listing["objects"]] == ["screwdriver", "toy", "spoon"]
     assert listing["objects"][1]["demonstrations"] == 1 and listing["objects"][0]["embedding_dim"] == 384
 
-    assert main(["objects", "show", "toy", "--json", "--store", str(store_path),
+    assert main(["objects", "show", "toy", "--json", "-", "--store", str(store_path),
                  "--save-images", str(tmp_path / "img")]) == 0
     shown = json.loads(capsys.readouterr().out)
     assert shown["name"] == "toy" and shown["image_size"] == [6, 8] and shown["mask_pixels"] == 6
@@ -151,11 +153,11 @@ def test_bench_sets_are_disjoint_and_outcomes_are_counted():
     from graspdiagram.bench import voice as bench
     from graspdiagram.language.interpret import Interpretation
 
-    dev, main_set = bench.dev_config(), bench.VoiceBenchConfig()
-    assert not set(dev.known_objects + dev.new_objects) & set(main_set.known_objects + main_set.new_objects)
-    assert not set(dev.pick_templates + dev.learn_templates) & set(main_set.pick_templates + main_set.learn_templates)
-    assert not set(dev.voices) & set(main_set.voices) and not set(dev.speeds_wpm) & set(main_set.speeds_wpm)
-    assert dev.seed != main_set.seed
+    dev, seen = bench.set_config("dev"), bench.set_config("dev-seen")
+    assert not set(dev.known_objects + dev.new_objects) & set(seen.known_objects + seen.new_objects)
+    assert not set(dev.pick_templates + dev.learn_templates) & set(seen.pick_templates + seen.learn_templates)
+    assert not set(dev.voices) & set(seen.voices) and not set(dev.speeds_wpm) & set(seen.speeds_wpm)
+    assert len({dev.seed, seen.seed, bench.set_config("eval").seed}) == 3
     commands = bench.make_commands(dev)
     assert len(commands) == 4 * 2 * 3 * 10 and {c.intent for c in commands} == {"pick", "learn"}
 
@@ -168,12 +170,35 @@ def test_bench_sets_are_disjoint_and_outcomes_are_counted():
     assert bench.outcome(learn, Interpretation(intent="learn", object="hand rush", ok=True)) == "wrong"
 
     rows = [dict(voice="en-us", wpm=150, snr_db=None, intent="pick", got_intent="pick", right=r == "right",
-                 outcome=r, latency_s=0.5, clip_s=2.0, window_s=w)
-            for r, w in (("right", 10.0), ("right", 10.0), ("refused", 30.0), ("wrong", 10.0))]
+                 outcome=r, latency_s=0.5, clip_s=2.0, window_s=w, in_list=listed, confirm=asked,
+                 answer_latency_s=0.4, answer_understood=True)
+            for r, w, listed, asked in (("right", 10.0, True, False), ("right", 10.0, False, True),
+                                        ("refused", 30.0, False, True), ("wrong", 10.0, True, False))]
     config = bench.VoiceBenchConfig(voices=("en-us",), speeds_wpm=(150,), snr_db=(None,))
     report = bench.summarize(config, rows, "test")
     assert (report["accuracy"], report["refused_rate"], report["wrong_action_rate"]) == (0.5, 0.25, 0.25)
     assert report["full_window_rate"] == 0.25  # the clip heard again in the 30 s window
     assert report["table"][0]["n"] == 4 and "refused" in bench.format_table(report)
+    # in-list vs out-of-list names, and the commands asked about
+    assert report["by_list"]["in-list"] == dict(n=2, right=1, accuracy=0.5, refused_rate=0.0, wrong_action_rate=0.5)
+    assert report["by_intent_and_list"]["pick"]["out-of-list"]["refused_rate"] == 0.5
+    assert report["by_intent_and_list"]["learn"]["in-list"]["n"] == 0
+    assert (report["confirm"]["rate"], report["confirm"]["right"], report["confirm"]["n"]) == (0.5, 1, 2)
+    # the set the run came from: a changed voice list makes it external
+    assert report["set"]["role"] == "external" and report["set"]["name"] == "dev+changed"
+    assert bench.summarize(dev, rows, "test")["set"] == bench.SETS[0].as_json()
     one_pass = bench.summarize(bench.VoiceBenchConfig(first_window_s=None), rows, "test")
     assert one_pass["full_window_rate"] is None
+
+
+@pytest.mark.skipif(espeak_path() is None, reason="espeak-ng is not installed (apt-get install espeak-ng)")
+def test_bench_voice_refuses_bad_options_before_any_work(tmp_path, capsys):
+    out = tmp_path / "voice.json"
+    assert main(["bench", "voice", "--json", str(out), "--snr", "loud"]) == 2
+    err = capsys.readouterr().err
+    assert "noise condition 'loud'" in err and "fix:" in err
+    assert main(["bench", "voice", "--json", str(out), "--per-condition", "0"]) == 2
+    assert "--per-condition 0 is out of range" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # argparse: only the sets of bench/voice.py SETS
+        main(["bench", "voice", "--json", str(out), "--set", "bench"])
+    assert not out.exists()

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from graspdiagram.language.intent import LEARN, PICK, UNKNOWN, parse_command, tokenize
+from graspdiagram.language.intent import LEARN, PICK, UNKNOWN, parse_answer, parse_command, tokenize
 
 PHRASINGS = [
     # the paper (seed 000, III and III-B)
@@ -134,3 +134,12 @@ def test_verb_inflections():
         assert parse_command(text).intent == PICK, text
     for text in ("learning the cup", "memorizing the cup", "studies the cup"):
         assert parse_command(text).intent == LEARN, text
+
+
+@pytest.mark.parametrize("text,answer", [
+    ("Yes.", "yes"), ("yes, that's right", "yes"), ("Yeah!", "yes"), ("Correct.", "yes"), ("Okay.", "yes"),
+    ("No.", "no"), ("no, that's wrong", "no"), ("Nope.", "no"), ("That's not right.", "no"),
+    ("Hmm.", ""), ("Pick up the mug.", ""), ("", ""),
+])
+def test_answers_to_a_yes_no_question(text, answer):
+    assert parse_answer(text) == answer

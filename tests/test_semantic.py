@@ -7,7 +7,9 @@ import pytest
 
 from graspdiagram.errors import ModelFileError, UnknownObjectError
 from graspdiagram.language import semantic
-from graspdiagram.language.interpret import interpret, interpret_hypotheses
+from graspdiagram.language.asr import HEARD, LISTED, Transcript
+from graspdiagram.language.interpret import (ConfirmConfig, interpret, interpret_answer, interpret_hypotheses,
+                                             interpret_transcript)
 
 NAMES = ["screwdriver", "toy", "spoon", "red mug", "tennis ball", "water bottle", "hammer",
          "teddy bear", "scissors", "remote control"]
@@ -99,3 +101,36 @@ def test_runner_up_hypotheses(encoder, embeddings):
     # ... and the best text wins when it can be acted on.
     first = interpret_hypotheses(["pick up the spoon", "pick up the hammer"], NAMES, embeddings, encoder=encoder)
     assert first.match == "spoon"
+
+
+def test_unsure_names_are_asked_about_before_acting(encoder, embeddings):
+    # A learn of a name in no list is asked about; one of a listed name, or with the
+    # confirmation off, is carried out as heard.
+    unlisted = Transcript("Robot, learn the matronome.", rescored=True, object_kind=HEARD, margin=5.0)
+    asked = interpret_transcript(unlisted, NAMES, embeddings, encoder=encoder)
+    assert (asked.intent, asked.confirms, asked.object, asked.ok) == ("confirm", "learn", "matronome", False)
+    assert asked.message == "did you say 'matronome'? (yes / no)"
+    listed = Transcript("Robot, learn the stapler.", rescored=True, object_kind=LISTED, margin=5.0)
+    assert interpret_transcript(listed, NAMES, embeddings, encoder=encoder).ok
+    assert interpret_transcript(unlisted, NAMES, embeddings, encoder=encoder, confirm=None).ok
+    # ... a learn whose lead over another name is small, when a margin is asked for
+    close = Transcript("Robot, learn the stapler.", rescored=True, object_kind=LISTED, margin=0.5)
+    assert interpret_transcript(close, NAMES, embeddings, encoder=encoder,
+                                confirm=ConfirmConfig(learn_margin=1.0)).intent == "confirm"
+    assert interpret_transcript(close, NAMES, embeddings, encoder=encoder,
+                                confirm=ConfirmConfig(learn_margin=0.4)).intent == "learn"
+    # The answer: yes learns the name asked about, no drops it, a new command replaces it.
+    yes = interpret_answer(asked, Transcript("Yes, that's right."), NAMES, embeddings, encoder=encoder)
+    assert (yes.intent, yes.object, yes.ok, yes.confirms) == ("learn", "matronome", True, "")
+    no = interpret_answer(asked, Transcript("No."), NAMES, embeddings, encoder=encoder)
+    assert (no.intent, no.ok) == ("unknown", False) and "say the command again" in no.message
+    other = interpret_answer(asked, Transcript("Pick up the hammer."), NAMES, embeddings, encoder=encoder)
+    assert (other.intent, other.match, other.ok) == ("pick", "hammer", True)
+    again = interpret_answer(asked, Transcript("What?"), NAMES, embeddings, encoder=encoder)
+    assert again.intent == "confirm" and again.confirms == "learn" and not again.ok
+    assert again.message == "please answer yes or no: did you say 'matronome'? (yes / no)"
+    assert interpret_answer(again, Transcript("Hmm."), NAMES, embeddings, encoder=encoder).message == again.message
+    assert interpret_answer(again, Transcript("Yes."), NAMES, embeddings, encoder=encoder).object == "matronome"
+    # Not rescored: no confidence to go by, nothing is asked.
+    free = interpret_transcript(Transcript("Robot, learn the matronome."), NAMES, embeddings, encoder=encoder)
+    assert (free.intent, free.ok) == ("learn", True)

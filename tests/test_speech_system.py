@@ -13,8 +13,10 @@ from pydrake.systems.framework import DiagramBuilder
 from graspdiagram.bench.voice import espeak_path, synthesize
 from graspdiagram.language.asr import Recognizer, Transcript
 from graspdiagram.language.audio import AudioClip
+from graspdiagram.language.interpret import ConfirmConfig
 from graspdiagram.language.speech_system import CommandInterpreter, SpeechRecognizer
-from graspdiagram.store import LearnedObject, ObjectStore
+from graspdiagram.store import ObjectStore
+from graspdiagram.values import LearnedObject
 
 
 def speechlike(seconds: float = 1.0) -> np.ndarray:
@@ -178,10 +180,38 @@ def test_real_whisper_in_the_diagram(store):
     assert (got.intent, got.match, got.ok) == ("pick", "screwdriver", True), got
 
 
-def test_an_ambiguous_rescored_transcript_moves_nothing(store):
-    """A rescoring recognizer that cannot tell two stored names apart marks the transcript
-    ambiguous: the command is refused with both names, rather than picking either."""
-    system = CommandInterpreter(store.name_embeddings)
+def test_an_ambiguous_rescored_transcript_is_asked_about_and_the_answer_decides(store):
+    """Two stored names the recognizer cannot tell apart: the robot asks about the likelier
+    one and the next transcript answers; nothing moves before a yes."""
+    system = CommandInterpreter(store.name_embeddings, confirm=ConfirmConfig(ambiguous=True))
+    context = system.CreateDefaultContext()
+    port = system.GetInputPort("transcript")
+
+    def say(sequence, text, **fields):
+        port.FixValue(context, AbstractValue.Make(Transcript(text, sequence=sequence, **fields)))
+        _update(system, context)
+        return system.GetOutputPort("command").Eval(context)
+
+    got = say(1, "Pick up the spoon.", rescored=True, ambiguous=("spoon", "toy"))
+    assert (got.intent, got.confirms, got.match, got.ok) == ("confirm", "pick", "spoon", False)
+    assert got.message == "did you mean the spoon? (yes / no)"
+    got = say(2, "Yes, please.")
+    assert (got.intent, got.match, got.ok, got.sequence) == ("pick", "spoon", True, 2)
+    # "no" drops it; an unclear answer asks again; a new command replaces the question
+    say(3, "Pick up the spoon.", rescored=True, ambiguous=("spoon", "toy"))
+    got = say(4, "No, that's wrong.")
+    assert (got.intent, got.ok, got.match) == ("unknown", False, None) and "nothing done" in got.message
+    say(5, "Pick up the spoon.", rescored=True, ambiguous=("spoon", "toy"))
+    got = say(6, "Hmm.")
+    assert got.intent == "confirm" and got.message.startswith("please answer yes or no")
+    got = say(7, "Grab the screwdriver.")
+    assert (got.intent, got.match, got.ok) == ("pick", "screwdriver", True)
+
+
+def test_an_ambiguous_rescored_transcript_moves_nothing_without_confirmation(store):
+    """With confirmation off, an ambiguous transcript is refused with both names, rather than
+    picking either."""
+    system = CommandInterpreter(store.name_embeddings, confirm=None)
     context = system.CreateDefaultContext()
     port = system.GetInputPort("transcript")
     port.FixValue(context, AbstractValue.Make(Transcript("Pick up the spoon.", sequence=1, rescored=True,

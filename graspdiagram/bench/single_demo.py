@@ -88,6 +88,9 @@ def bench_single_demo(base: Scenario, trials: int, chosen: Chosen, iterations: i
         "success_rate": successes / max(trials, 1),
         "train_seconds_median": median(o["train_seconds"] for o in per_object),
         "train_seconds_median_reptile": median(o["train_seconds"] for o in per_object if o["init"] == "reptile"),
+        # What a user waits for when the Reptile initialisation is learned right before training
+        # (the demo learns it in the background between objects instead).
+        "train_seconds_median_with_meta_init": median(o["train_seconds"] + o["reptile_seconds"] for o in per_object),
         "frame_ms_median": median(o["frame_ms"] for o in per_object),
         "frame_ms_median_in_loop": median(r["frame_ms_median"] for r in rows),
         "failures": failures,

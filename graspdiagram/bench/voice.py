@@ -3,13 +3,18 @@
 Across voices x speeds x noise, a command is right when both its intent and its object are
 right: a pick must match the stored name it was said with, a learn must carry the spoken
 name (compared without case, spaces and hyphens). Every other answer is either *refused*
-(nothing happens: unknown intent, unknown or uncertain object) or a *wrong action* (the robot
-would pick another object or learn the object under a wrong name); both rates are reported.
+(nothing happens: unknown intent, unknown or uncertain object, a confirmation the speaker
+denies) or a *wrong action* (the robot would pick another object or learn the object under a
+wrong name); both rates are reported, and each split by whether the spoken name is in the
+code's object vocabulary ("in-list") or not ("out-of-list", the common case for a learn).
 Latency is measured from the end of the audio (the whole clip in memory) to the interpreted
 command: recognition + rescoring + parse + match.
 
-Two disjoint command sets: "bench" (the reported one) and "dev" (other object names,
-phrasings, voices, speeds and seed) on which every choice of the recognizer was made.
+The sets (SETS, docs/evaluation.md): "dev" (development: every choice of the recognizer is
+made on it), "dev-seen" (development: the old reported set, whose names and phrasings the
+object vocabulary and the command frames were written after) and "eval" (evaluation: other
+names, at least half in no list of the code, and phrasings outside the command frames;
+tests/test_voice_sets.py keeps them out of the code's lists).
 """
 
 from __future__ import annotations
@@ -19,37 +24,59 @@ import shutil
 import subprocess
 import tempfile
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
-from graspdiagram.errors import AudioError
+from graspdiagram.bench.sets import BenchSet
+from graspdiagram.errors import AudioError, GraspDiagramError
+from graspdiagram.language import rescore
 from graspdiagram.language.audio import TARGET_RATE, AudioClip, frame_energies_db, load_audio
+from graspdiagram.language.intent import parse_answer
+from graspdiagram.language.interpret import CONFIRM, ConfirmConfig, interpret_answer, interpret_transcript
+from graspdiagram.language.object_vocabulary import is_listed
+from graspdiagram.language.semantic import default_encoder
 
-# What the store knows (its names are the recognizer's hotwords) ...
-KNOWN_OBJECTS = (
+# ---- the sets ---------------------------------------------------------------------------------
+
+SETS: tuple[BenchSet, ...] = (
+    BenchSet("voice", "dev", "development",
+             "espeak-ng voices en-us+m3, en-gb-x-rp, en+f2, en-gb-scotland at 150/200 wpm, seed 100, "
+             "names and phrasings DEV_* (a third of the learn names in no list of the code)"),
+    BenchSet("voice", "dev-seen", "development",
+             "the reported set before 2026-12-18 (voices en-us, en-gb+f3 at 140/190 wpm, seed 0): the object "
+             "vocabulary and the command frames were written after it and hold its names and phrasings"),
+    BenchSet("voice", "eval", "evaluation",
+             "voices en-us, en-gb+f3 at 140/190 wpm, seed 2026, names EVAL_* (more than half in no list of "
+             "the code) and phrasings outside the command frames"),
+)
+SET_NAMES = tuple(s.name for s in SETS)
+
+# dev-seen: what the store knows (its names are the recognizer's hotwords) ...
+SEEN_KNOWN_OBJECTS = (
     "screwdriver", "toy", "spoon", "red mug", "tennis ball", "water bottle", "hammer",
     "scissors", "stapler", "remote control", "teddy bear", "banana", "tape measure", "wrench",
 )
 # ... and names said in learn commands (new to the store).
-NEW_OBJECTS = (
+SEEN_NEW_OBJECTS = (
     "pliers", "sponge", "marker", "coffee cup", "toothbrush", "calculator", "rubber duck",
     "paint brush", "frying pan", "flashlight", "notebook", "glue stick",
 )
-PICK_TEMPLATES = (
+SEEN_PICK_TEMPLATES = (
     "please robot, pick up the {}", "could you pick up the {}?", "robot, grab the {}",
     "hand me the {}, please", "bring me the {}", "pick the {} up", "can you get the {} for me?",
     "take the {}",
 )
-LEARN_TEMPLATES = (
+SEEN_LEARN_TEMPLATES = (
     "robot, learn {}", "robot, learn the {}", "learn this: {}", "this is {a} {}",
     "remember the {}", "please learn the {}",
 )
 
-# The development set: nothing in common with the above but the kind of task. Its new names
-# mix ones in the recognizer's object vocabulary with ones that are not (ukulele, kazoo, ...),
-# and its store holds confusable pairs (mug / jug).
+# dev: nothing in common with the above but the kind of task. Its new names mix ones in the
+# recognizer's object vocabulary with ones that are not (ukulele, kazoo, ...), and its store
+# holds confusable pairs (mug / jug).
 DEV_KNOWN_OBJECTS = (
     "fork", "cereal box", "green apple", "phone", "sunglasses", "pepper grinder", "soda can",
     "baseball", "chopsticks", "measuring cup", "ladle", "padlock", "power drill", "mug", "jug",
@@ -71,6 +98,36 @@ DEV_LEARN_TEMPLATES = (
     "new object: {}", "okay robot, learn the {}",
 )
 
+# eval: names and phrasings of their own, written for this set and kept out of the code's
+# lists (tests/test_voice_sets.py). The names the object vocabulary happens to hold are
+# everyday ones; the rest (EVAL_UNLISTED) must stay in no list.
+EVAL_KNOWN_OBJECTS = (
+    "rolling pin", "teapot", "alarm clock", "hole punch", "oven mitt", "chess piece", "keyboard",
+    "stopwatch", "binoculars", "pocket knife", "whistle", "tripod", "lantern", "trophy",
+)
+EVAL_NEW_OBJECTS = (
+    "saucepan", "tweezers", "measuring tape", "picture frame",
+    "stethoscope", "tambourine", "hourglass", "xylophone", "nutcracker", "kaleidoscope",
+    "pizza cutter", "butter dish",
+)
+EVAL_UNLISTED = (
+    "stopwatch", "binoculars", "pocket knife", "whistle", "tripod", "lantern", "trophy",
+    "stethoscope", "tambourine", "hourglass", "xylophone", "nutcracker", "kaleidoscope",
+    "pizza cutter", "butter dish",
+)
+EVAL_PICK_TEMPLATES = (
+    "um, could you fetch the {}?", "robot, would you mind passing me the {}, please?",
+    "please lift up the {} for me", "I'd like the {}, thanks", "hey, go get me the {}",
+    "the {}, could you grab it?", "may I please have the {}", "robot, uh, retrieve the {}",
+    "would you please collect the {}", "okay so, pick out the {}",
+)
+EVAL_LEARN_TEMPLATES = (
+    "um, what you see here is {a} {}", "robot, please memorise this: {}",
+    "I'd like you to learn what {a} {} looks like", "store this object as {a} {}",
+    "uh, can you remember this {}?", "here we have {a} {}, please learn it",
+    "{}, learn that name, robot", "could you save this as the {}", "please register the new {}",
+)
+
 
 @dataclass(frozen=True)
 class SpokenCommand:
@@ -84,35 +141,66 @@ class SpokenCommand:
 
 @dataclass(frozen=True)
 class VoiceBenchConfig:
-    voices: tuple[str, ...] = ("en-us", "en-gb+f3")
-    speeds_wpm: tuple[int, ...] = (140, 190)
+    """One run of the bench; the defaults are the dev set's (set_config gives the others)."""
+
+    set: str = "dev"  # a name in SETS; any override of the set's data makes the run external
+    voices: tuple[str, ...] = ("en-us+m3", "en-gb-x-rp", "en+f2", "en-gb-scotland")
+    speeds_wpm: tuple[int, ...] = (150, 200)
     snr_db: tuple[float | None, ...] = (None, 20.0, 10.0)  # None: clean
-    commands_per_condition: int = 16
+    commands_per_condition: int = 10
     pick_fraction: float = 0.625
-    seed: int = 0
+    seed: int = 100
     model_dir: str | None = None
     window_s: float = 30.0  # the encoder's audio window (WhisperConfig.window_s)
     first_window_s: float | None = 10.0  # a faster first pass (RescoreConfig.first_window_s)
     encoder: str = "auto"  # WhisperConfig.encoder
     denoise: bool = True  # WhisperConfig.denoise.enabled
     threshold: float = 0.6
-    known_objects: tuple[str, ...] = KNOWN_OBJECTS
-    new_objects: tuple[str, ...] = NEW_OBJECTS
-    pick_templates: tuple[str, ...] = PICK_TEMPLATES
-    learn_templates: tuple[str, ...] = LEARN_TEMPLATES
-    name: str = "bench"
+    known_objects: tuple[str, ...] = DEV_KNOWN_OBJECTS
+    new_objects: tuple[str, ...] = DEV_NEW_OBJECTS
+    pick_templates: tuple[str, ...] = DEV_PICK_TEMPLATES
+    learn_templates: tuple[str, ...] = DEV_LEARN_TEMPLATES
     rescore: bool = True  # False: the free beam search alone (for comparison)
+    confirm: bool = True  # the robot may ask "did you say X?" (interpret.ConfirmConfig); False: never
     extra: dict = field(default_factory=dict)
 
 
-def dev_config(**overrides) -> VoiceBenchConfig:
-    """The development set (see DEV_*): other voices, speeds, seed, names and phrasings."""
-    values = dict(voices=("en-us+m3", "en-gb-x-rp", "en+f2", "en-gb-scotland"), speeds_wpm=(150, 200),
-                  commands_per_condition=10, seed=100, known_objects=DEV_KNOWN_OBJECTS,
-                  new_objects=DEV_NEW_OBJECTS, pick_templates=DEV_PICK_TEMPLATES,
-                  learn_templates=DEV_LEARN_TEMPLATES, name="dev")
-    values.update(overrides)
-    return VoiceBenchConfig(**values)
+# Per set, what differs from VoiceBenchConfig's defaults (the dev set).
+_SET_DATA: dict[str, dict] = {
+    "dev": {},
+    "dev-seen": dict(voices=("en-us", "en-gb+f3"), speeds_wpm=(140, 190), commands_per_condition=16, seed=0,
+                     known_objects=SEEN_KNOWN_OBJECTS, new_objects=SEEN_NEW_OBJECTS,
+                     pick_templates=SEEN_PICK_TEMPLATES, learn_templates=SEEN_LEARN_TEMPLATES),
+    "eval": dict(voices=("en-us", "en-gb+f3"), speeds_wpm=(140, 190), commands_per_condition=16, seed=2026,
+                 known_objects=EVAL_KNOWN_OBJECTS, new_objects=EVAL_NEW_OBJECTS,
+                 pick_templates=EVAL_PICK_TEMPLATES, learn_templates=EVAL_LEARN_TEMPLATES),
+}
+# Fields that say which commands are made: changing one makes other data than the set's.
+_DATA_FIELDS = ("voices", "speeds_wpm", "snr_db", "seed", "known_objects", "new_objects", "pick_templates",
+                "learn_templates", "pick_fraction")
+
+
+def set_config(name: str, **overrides) -> VoiceBenchConfig:
+    """The config of the set `name` (SETS), with `overrides` (recognizer options, or data)."""
+    if name not in _SET_DATA:
+        raise GraspDiagramError(f"unknown voice bench set {name!r}", f"pass --set with one of {', '.join(SET_NAMES)}")
+    return VoiceBenchConfig(set=name, **{**_SET_DATA[name], **overrides})
+
+
+def bench_set(config: VoiceBenchConfig) -> BenchSet:
+    """The set a run's commands come from: the named one, or external when its data was changed
+    (fewer commands per condition keep it the set's: a prefix of the same draw per condition
+    is not guaranteed, so a shortened run says so in `what`)."""
+    named = next(s for s in SETS if s.name == config.set)
+    reference = set_config(config.set)
+    changed = [f for f in _DATA_FIELDS if getattr(config, f) != getattr(reference, f)]
+    if changed:
+        return BenchSet(named.bench, f"{named.name}+changed", "external",
+                        f"the {named.name} set with other {', '.join(changed)}")
+    if config.commands_per_condition != reference.commands_per_condition:
+        return replace(named, what=f"{named.what}; {config.commands_per_condition} commands per condition "
+                                   f"instead of {reference.commands_per_condition}")
+    return named
 
 
 # ---- synthesis --------------------------------------------------------------------------------
@@ -203,19 +291,12 @@ def outcome(command: SpokenCommand, result) -> str:
 
 
 def make_recognizer(config: VoiceBenchConfig):
-    from graspdiagram.language.rescore import make_recognizer as make
-
-    return make(config.model_dir, config.window_s, config.first_window_s, config.encoder, config.denoise,
-                config.rescore)  # run_voice_bench loads it before the clock starts
+    return rescore.make_recognizer(config.model_dir, config.window_s, config.first_window_s,
+                                   config.encoder, config.denoise, config.rescore)  # run_voice_bench loads it before the clock starts
 
 
 def run_voice_bench(config: VoiceBenchConfig = VoiceBenchConfig(), progress: bool = True,
                     recognizer=None) -> dict:
-    from tqdm import tqdm
-
-    from graspdiagram.language.interpret import interpret_transcript
-    from graspdiagram.language.semantic import default_encoder
-
     recognizer = recognizer or make_recognizer(config)
     encoder = default_encoder()
     names = list(config.known_objects)
@@ -225,27 +306,54 @@ def run_voice_bench(config: VoiceBenchConfig = VoiceBenchConfig(), progress: boo
 
     commands = make_commands(config)
     rng = np.random.default_rng(config.seed + 1)
+    answers = np.random.default_rng(config.seed + 2)  # the speaker's yes / no, apart from the commands' noise
+    confirm = ConfirmConfig() if config.confirm else None
     # Warm-up (first-call allocations), not counted.
     warm = synthesize("robot, pick up the box", config.voices[0], 175)
     interpret_transcript(recognizer.transcribe(warm, names), names, embeddings, encoder=encoder)
 
     rows = []
-    for command in tqdm(commands, desc=f"voice bench ({config.name})", disable=not progress, unit="clip"):
+    for command in tqdm(commands, desc=f"voice bench ({config.set})", disable=not progress, unit="clip"):
         clip = synthesize(command.text, command.voice, command.wpm)
         if command.snr_db is not None:
             clip = add_noise(clip, command.snr_db, rng)
         start = time.perf_counter()  # the clip has ended and is in memory
         transcript = recognizer.transcribe(clip, hotwords=names)
-        result = interpret_transcript(transcript, names, embeddings, threshold=config.threshold, encoder=encoder)
+        result = interpret_transcript(transcript, names, embeddings, threshold=config.threshold, encoder=encoder,
+                                      confirm=confirm)
         latency = time.perf_counter() - start
-        rows.append(dict(**asdict(command), transcript=transcript.heard or transcript.text,
-                         understood=result.text, alternatives=list(transcript.alternatives),
+        understood = result.text
+        asked = dict(confirm=result.intent == CONFIRM, question=result.message if result.intent == CONFIRM else "")
+        if result.intent == CONFIRM:  # the speaker answers truthfully, in the same voice and noise
+            meant = command_is_right(command, replace_intent(result))
+            options = YES_ANSWERS if meant else NO_ANSWERS
+            said = options[answers.integers(len(options))]
+            answer = synthesize(said, command.voice, command.wpm)
+            if command.snr_db is not None:
+                answer = add_noise(answer, command.snr_db, answers)
+            start = time.perf_counter()
+            heard = recognizer.transcribe(answer, hotwords=())
+            result = interpret_answer(result, heard, names, embeddings, threshold=config.threshold,
+                                      encoder=encoder, confirm=confirm)
+            asked.update(answer=said, answer_heard=heard.text, answer_latency_s=time.perf_counter() - start,
+                         answer_understood=parse_answer(heard.text) == parse_answer(said))
+        rows.append(dict(**asked, **asdict(command), transcript=transcript.heard or transcript.text,
+                         understood=understood, alternatives=list(transcript.alternatives),
                          ambiguous=list(transcript.ambiguous), got_intent=result.intent,
                          got_object=result.object, got_match=result.match, similarity=result.similarity,
                          message=result.message, right=command_is_right(command, result),
                          outcome=outcome(command, result), latency_s=latency, clip_s=clip.seconds,
-                         window_s=transcript.window_s))
+                         window_s=transcript.window_s, in_list=is_listed(command.object)))
     return summarize(config, rows, getattr(recognizer, "name", type(recognizer).__name__))
+
+
+YES_ANSWERS = ("yes", "yes, that's right", "yeah")
+NO_ANSWERS = ("no", "no, that's wrong", "nope")
+
+
+def replace_intent(question):
+    """A "confirm" interpretation as the command a "yes" would carry out."""
+    return replace(question, intent=question.confirms, ok=True)
 
 
 def _rates(rows: list[dict]) -> dict:
@@ -255,6 +363,13 @@ def _rates(rows: list[dict]) -> dict:
                 refused_rate=_ratio(count("refused"), n), wrong_action_rate=_ratio(count("wrong"), n))
 
 
+LIST_SPLIT = ("in-list", "out-of-list")  # is the spoken name in the code's object vocabulary
+
+
+def _by_list(rows: list[dict]) -> dict:
+    return {split: _rates([r for r in rows if r["in_list"] == (split == "in-list")]) for split in LIST_SPLIT}
+
+
 def summarize(config: VoiceBenchConfig, rows: list[dict], recognizer_name: str) -> dict:
     table = []
     for voice, wpm, snr in itertools.product(config.voices, config.speeds_wpm, config.snr_db):
@@ -262,14 +377,17 @@ def summarize(config: VoiceBenchConfig, rows: list[dict], recognizer_name: str) 
         table.append(dict(voice=voice, wpm=wpm, noise=_noise(snr), **_rates(cell),
                           intent_accuracy=_ratio(sum(r["got_intent"] == r["intent"] for r in cell), len(cell))))
     latencies = np.array([r["latency_s"] for r in rows])
+    answer_latencies = [r["answer_latency_s"] for r in rows if r["confirm"]]
     two_s = np.array([r["latency_s"] for r in rows if 1.5 <= r["clip_s"] <= 2.5])
     return {
-        "set": config.name,
+        "set": bench_set(config).as_json(),
         "recognizer": recognizer_name,
         "config": {k: v for k, v in asdict(config).items() if k != "extra"},
         **_rates(rows),
         "accuracy_by_intent": {i: _ratio(sum(r["right"] for r in rows if r["intent"] == i),
                                          sum(r["intent"] == i for r in rows)) for i in ("pick", "learn")},
+        "by_list": _by_list(rows),
+        "by_intent_and_list": {i: _by_list([r for r in rows if r["intent"] == i]) for i in ("pick", "learn")},
         "by_noise": {_noise(snr): _rates([r for r in rows if r["snr_db"] == snr]) for snr in config.snr_db},
         "table": table,
         "latency_s": {
@@ -278,6 +396,13 @@ def summarize(config: VoiceBenchConfig, rows: list[dict], recognizer_name: str) 
             "median_2s_clips": float(np.median(two_s)) if len(two_s) else None,
             "n_2s_clips": int(len(two_s)),
             "clip_s_median": float(np.median([r["clip_s"] for r in rows])) if rows else None,
+        },
+        # commands the robot asked about ("did you say X?") before acting or dropping them
+        "confirm": {
+            "rate": _ratio(sum(r["confirm"] for r in rows), len(rows)),
+            **{k: v for k, v in _rates([r for r in rows if r["confirm"]]).items() if k != "accuracy"},
+            "answers_misheard": sum(r["confirm"] and not r["answer_understood"] for r in rows),
+            "answer_latency_median_s": float(np.median(answer_latencies)) if answer_latencies else None,
         },
         # clips that a first pass in a short window left unsure, heard again in the full one
         "full_window_rate": _ratio(sum(r["window_s"] >= config.window_s for r in rows), len(rows))
@@ -296,7 +421,7 @@ def _ratio(a: int, b: int) -> float | None:
 
 
 def format_table(report: dict) -> str:
-    lines = [f"set {report['set']}, recognizer {report['recognizer']}",
+    lines = [f"set {report['set']['name']} ({report['set']['role']}), recognizer {report['recognizer']}",
              f"{'voice':<15} {'wpm':>4} {'noise':<10} {'n':>3} {'right':>5} {'accuracy':>8} {'refused':>8} {'wrong':>6}"]
     for row in report["table"]:
         lines.append(f"{row['voice']:<15} {row['wpm']:>4} {row['noise']:<10} {row['n']:>3} {row['right']:>5} "
@@ -304,16 +429,24 @@ def format_table(report: dict) -> str:
     for noise, r in report["by_noise"].items():
         lines.append(f"{'all':<15} {'':>4} {noise:<10} {r['n']:>3} {r['right']:>5} {r['accuracy']:>8.3f} "
                      f"{r['refused_rate']:>8.3f} {r['wrong_action_rate']:>6.3f}")
+    for intent, splits in report["by_intent_and_list"].items():
+        for split, r in splits.items():
+            if r["n"]:
+                lines.append(f"{intent + ', ' + split:<30} {r['n']:>3} {r['right']:>5} {r['accuracy']:>8.3f} "
+                             f"{r['refused_rate']:>8.3f} {r['wrong_action_rate']:>6.3f}")
     lat = report["latency_s"]
     lines.append(f"overall accuracy {report['accuracy']:.3f} over {report['n']} clips "
                  f"(pick {report['accuracy_by_intent']['pick']}, learn {report['accuracy_by_intent']['learn']}); "
                  f"refused {report['refused_rate']:.3f}, wrong action {report['wrong_action_rate']:.3f}")
     lines.append(f"latency median {lat['median']:.3f} s (p90 {lat['p90']:.3f} s); "
                  f"median on 1.5-2.5 s clips {lat['median_2s_clips'] or float('nan'):.3f} s (n={lat['n_2s_clips']})")
+    c = report["confirm"]
+    lines.append(f"asked to confirm: {c['rate']:.3f} of clips ({c['right']} then right, {c['n'] - c['right']} dropped "
+                 f"or wrong; answer latency median {c['answer_latency_median_s'] or float('nan'):.3f} s)")
     if report.get("full_window_rate") is not None:
         lines.append(f"heard again in the full window: {report['full_window_rate']:.3f} of clips")
     return "\n".join(lines)
 
 
-__all__ = ["VoiceBenchConfig", "SpokenCommand", "dev_config", "synthesize", "add_noise", "make_commands",
+__all__ = ["SETS", "VoiceBenchConfig", "SpokenCommand", "set_config", "bench_set", "synthesize", "add_noise", "make_commands",
            "run_voice_bench", "format_table", "command_is_right", "outcome", "espeak_path", "TARGET_RATE"]

@@ -90,7 +90,8 @@ def run_bench(args) -> int:
     out.say(chosen.set.announce())
     result = bench_single_demo(scenario_from(args.scenario, args.arm), args.trials, chosen, args.iterations)
     out.say(f"{args.arm}: {result['successes']}/{result['trials']} grasps ({100 * result['success_rate']:.0f}%), "
-            f"training median {result['train_seconds_median']:.0f} s, frame {result['frame_ms_median']:.1f} ms")
+            f"training median {result['train_seconds_median']:.0f} s "
+            f"({result['train_seconds_median_with_meta_init']:.0f} s with the Reptile initialisation), frame {result['frame_ms_median']:.1f} ms")
     for reason, count in result["failures"].items():
         out.say(f"  {count} x {reason}")
     out.write(result)

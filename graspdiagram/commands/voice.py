@@ -3,16 +3,20 @@
 hear: transcript, intent, object phrase and, against a store, the learned object it means
 (Whisper's n-best rescored as commands, graspdiagram.language.rescore; --no-rescore: free text).
 bench voice: espeak-ng commands across voices, speeds and noise -> accuracy, refused and
-wrong-action rates + latency; `--set dev` is the development set the settings were chosen on.
+wrong-action rates + latency, split by names in and out of the code's lists, on one of the
+sets of graspdiagram.bench.voice.SETS (docs/evaluation.md; default dev, where settings are chosen).
 Heavy imports (faster_whisper, torch) happen inside the functions: `--help` stays fast.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
+
+from graspdiagram.bench.voice import SETS
+from graspdiagram.commands.options import Output, add_json_option, add_set_option, add_store_option, check_range
+from graspdiagram.errors import AudioError, GraspDiagramError
 
 
 def register(sub, bench_sub) -> None:
@@ -21,8 +25,8 @@ def register(sub, bench_sub) -> None:
                                       "(learn | pick | unknown), object phrase, matched object.")
     hear.add_argument("file", nargs="?", help="audio file (WAV, FLAC, OGG ...); leave out with --mic")
     hear.add_argument("--mic", type=float, metavar="SECONDS", help="record this long from the microphone instead")
-    hear.add_argument("--json", action="store_true", help="print one JSON object")
-    hear.add_argument("--store", help="object store to match against (default: the default store, if it exists)")
+    add_json_option(hear, "the transcript, intent, object and match")
+    add_store_option(hear, "object store to match against (default: the default store, if it exists)")
     hear.add_argument("--model", metavar="DIR",
                       help="faster-whisper model folder, e.g. Whisper base (default: tiny.en)")
     hear.add_argument("--threshold", type=float, default=0.6, help="cosine similarity to accept a match (0.6)")
@@ -32,20 +36,20 @@ def register(sub, bench_sub) -> None:
     hear.set_defaults(func=run_hear)
 
     bench = bench_sub.add_parser("voice", help="spoken-command accuracy and latency (espeak-ng speech)")
-    bench.add_argument("--json", metavar="PATH", required=True, help="where to write the report")
-    bench.add_argument("--set", choices=("bench", "dev"), default="bench",
-                       help="command set: 'bench' (reported) or 'dev' (other names, phrasings, voices; "
-                            "where the recognizer's settings were chosen)")
+    add_json_option(bench, "the report", required=True)
+    add_set_option(bench, {s.name: s for s in SETS})
     bench.add_argument("--voices", nargs="+", help="espeak-ng voices (default: the set's)")
     bench.add_argument("--speeds", nargs="+", type=int, help="words per minute (default: the set's)")
     bench.add_argument("--snr", nargs="+", default=["clean", "20", "10"],
                        help="noise conditions: 'clean' or an SNR in dB (white noise)")
     bench.add_argument("--per-condition", type=int, help="commands per voice x speed x noise (default: the set's)")
-    bench.add_argument("--seed", type=int, help="default: the set's (bench 0, dev 100)")
+    bench.add_argument("--seed", type=int, help="default: the set's (another seed makes the run external)")
     bench.add_argument("--model", metavar="DIR", help="faster-whisper model folder (default: tiny.en)")
     bench.add_argument("--threshold", type=float, default=0.6)
     _add_recognizer_options(bench)
     bench.add_argument("--no-rescore", action="store_true", help="the free beam search alone, for comparison")
+    bench.add_argument("--no-confirm", action="store_true",
+                       help="never ask 'did you say X?' (refuse an ambiguous object, learn an unlisted name as heard)")
     bench.set_defaults(func=run_bench_voice)
 
 
@@ -77,7 +81,6 @@ def _store_for(path: str | None):
 
 
 def run_hear(args: argparse.Namespace) -> int:
-    from graspdiagram.errors import AudioError
     from graspdiagram.language import audio
     from graspdiagram.language.interpret import interpret_transcript
     from graspdiagram.language.rescore import make_recognizer
@@ -109,40 +112,47 @@ def run_hear(args: argparse.Namespace) -> int:
         "clip_s": round(clip.seconds, 3), "store": None if store is None else str(store.path),
     }
     report.pop("sequence", None)
-    if args.json:
-        print(json.dumps(report, indent=1))
-        return 0
-    print(f"heard:      {heard!r}  ({transcript.seconds:.2f} s for {clip.seconds:.1f} s of audio, "
-          f"{transcript.window_s:g} s encoder window)")
+    out = Output(args.json)
+    out.say(f"heard:      {heard!r}  ({transcript.seconds:.2f} s for {clip.seconds:.1f} s of audio, "
+            f"{transcript.window_s:g} s encoder window)")
     if result.text != heard:
         how = "rescored as a command" if transcript.rescored else "a near-equal hypothesis"
-        print(f"understood: {result.text!r}  ({how})")
-    print(f"intent:     {result.intent}")
-    print(f"object:     {result.object or '-'}")
+        out.say(f"understood: {result.text!r}  ({how})")
+    out.say(f"intent:     {result.intent}")
+    out.say(f"object:     {result.object or '-'}")
     if store is None:
-        print("match:      - (no store; pass --store PATH)")
+        out.say("match:      - (no store; pass --store PATH)")
     elif result.match:
-        print(f"match:      {result.match} (similarity {result.similarity:.2f})")
+        out.say(f"match:      {result.match} (similarity {result.similarity:.2f})")
     else:
-        print("match:      -")
+        out.say("match:      -")
     if transcript.ambiguous:
-        print(f"unsure:     {' or '.join(transcript.ambiguous)}")
+        out.say(f"unsure:     {' or '.join(transcript.ambiguous)}")
     if result.message:
-        print(f"note:       {result.message}")
+        out.say(f"note:       {result.message}")
+    out.write(report)
     return 0
 
 
 def _snr(value: str) -> float | None:
-    return None if value.lower() in ("clean", "none") else float(value)
+    if value.lower() in ("clean", "none"):
+        return None
+    try:
+        return float(value)
+    except ValueError:
+        raise GraspDiagramError(f"cannot read the noise condition {value!r}",
+                                "pass --snr with 'clean' or SNRs in dB, e.g. --snr clean 20 10") from None
 
 
 def run_bench_voice(args: argparse.Namespace) -> int:
-    from graspdiagram.bench.voice import VoiceBenchConfig, dev_config, espeak_path, format_table, run_voice_bench
-    from graspdiagram.errors import AudioError
+    from graspdiagram.bench.voice import bench_set, espeak_path, format_table, run_voice_bench, set_config
 
     if espeak_path() is None:
         raise AudioError("espeak-ng is not installed; the voice benchmark synthesises its commands with it",
                          "apt-get install espeak-ng (make system-deps)")
+    if args.per_condition is not None:
+        check_range("per-condition", args.per_condition, 1)
+    check_range("threshold", args.threshold, -1.0, 1.0)
     given = dict(voices=tuple(args.voices) if args.voices else None,
                  speeds_wpm=tuple(args.speeds) if args.speeds else None,
                  commands_per_condition=args.per_condition, seed=args.seed)
@@ -150,14 +160,13 @@ def run_bench_voice(args: argparse.Namespace) -> int:
                      snr_db=tuple(_snr(s) for s in args.snr), model_dir=args.model, window_s=args.window,
                      first_window_s=args.first_window or None,
                      encoder=args.encoder, denoise=not args.no_denoise, threshold=args.threshold,
-                     rescore=not args.no_rescore)
-    config = dev_config(**overrides) if args.set == "dev" else VoiceBenchConfig(**overrides)
+                     rescore=not args.no_rescore, confirm=not args.no_confirm)
+    config = set_config(args.set, **overrides)
+    out = Output(args.json)
+    out.say(bench_set(config).announce())
     report = run_voice_bench(config, progress=sys.stderr.isatty())
     report["load_average"] = os.getloadavg()
     report["cpu_count"] = os.cpu_count()
-    print(format_table(report))
-    from graspdiagram.atomic import write_json
-
-    out = write_json(args.json, report, indent=1)
-    print(f"report written to {out}")
+    out.say(format_table(report))
+    out.write(report)
     return 0

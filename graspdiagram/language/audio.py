@@ -14,6 +14,7 @@ from math import gcd
 from pathlib import Path
 
 import numpy as np
+import soundfile
 
 from graspdiagram.errors import AudioError
 
@@ -80,8 +81,6 @@ def from_array(samples: np.ndarray, rate: int, *, source: str = "array", sequenc
 def load_audio(path: str | Path, *, sequence: int = 0,
                check: SpeechCheck | None = SpeechCheck()) -> AudioClip:
     """A sound file (anything libsndfile reads: WAV, FLAC, OGG, AIFF...) -> a 16 kHz clip."""
-    import soundfile
-
     path = Path(path).expanduser()
     fix = "pass a WAV or FLAC recording of the spoken command"
     if not path.is_file():
@@ -132,7 +131,7 @@ def _check_wav_complete(path: Path) -> None:
 def record_microphone(seconds: float = 3.0, *, device: int | str | None = None,
                       sequence: int = 0, check: SpeechCheck | None = SpeechCheck()) -> AudioClip:
     """Records `seconds` from the default (or given) input device; needs PortAudio."""
-    try:
+    try:  # deferred: optional (microphone only) and needs the PortAudio library
         import sounddevice
     except (ImportError, OSError) as err:
         raise AudioError(
@@ -160,7 +159,7 @@ def resample(samples: np.ndarray, rate: int, target: int = TARGET_RATE) -> np.nd
     samples = np.asarray(samples, dtype=np.float32)
     if rate == target:
         return samples.copy()
-    from scipy.signal import resample_poly
+    from scipy.signal import resample_poly  # deferred: seconds to import; 16 kHz clips skip it
 
     g = gcd(int(rate), int(target))
     return resample_poly(samples, target // g, rate // g).astype(np.float32)

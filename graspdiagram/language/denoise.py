@@ -7,9 +7,7 @@ words); each STFT bin then keeps the power above `over_subtraction` times that e
 never less than `floor` (amplitude) of what it had, which keeps the residual noise smooth
 (no "musical" tones) and leaves clean audio as it was (digital silence: nothing to subtract).
 The settings were chosen on the voice benchmark's development set (other voices, names and
-phrasings than the reported set); there, commands right with it / without
-(`graspdiagram bench voice --set dev [--no-denoise]`): 10 dB SNR 48 / 42 of 80, 20 dB 50 / 50,
-clean 58 / 59 (docs/results/2026-12-16).
+phrasings than the reported set; `graspdiagram bench voice --set dev [--no-denoise]`).
 """
 
 from __future__ import annotations

@@ -337,6 +337,25 @@ def _object_phrase(tokens: list[str], verb_end: int, intent: str) -> list[str]:
     return rest
 
 
+# ---- answers to a question ------------------------------------------------------------------
+
+YES, NO = "yes", "no"
+_YES_WORDS = {"yes", "yeah", "yep", "yup", "yea", "correct", "right", "exactly", "sure", "affirmative", "ok",
+              "indeed", "absolutely", "definitely", "true"}
+_NO_WORDS = {"no", "nope", "nah", "not", "wrong", "incorrect", "negative", "never", "false"}
+
+
+def parse_answer(text: str) -> str:
+    """YES or NO for an answer to a yes/no question ("yes, that's right", "no, it is not"), or
+    "" when it is neither. A negation anywhere wins: "that's not right" is a no."""
+    tokens = set(tokenize(text))
+    if tokens & _NO_WORDS:
+        return NO
+    if tokens & _YES_WORDS:
+        return YES
+    return ""
+
+
 # ---- the parser -------------------------------------------------------------------------------
 
 

@@ -4,7 +4,9 @@ A learn command names an object the store does not know yet, so no hotword can h
 recognizer hear it; these names are the candidates a misheard name is rescored against
 ("hand rush" -> "hair brush"). A name outside this list is still accepted when the audio says
 it more clearly than any listed name (graspdiagram.language.rescore). The list was written by
-hand from general knowledge of household objects, not from any test set.
+hand from general knowledge of household objects, after the voice bench's dev-seen set, whose
+learn names it holds (that set is development data only, docs/evaluation.md); the eval set's
+unlisted names must never be added (tests/test_voice_sets.py).
 """
 
 from __future__ import annotations
@@ -404,3 +406,18 @@ def object_vocabulary() -> tuple[str, ...]:
     """The names, lower case, without duplicates, in the order written."""
     names = (line.strip().lower() for line in _NAMES.splitlines())
     return tuple(dict.fromkeys(n for n in names if n and not n.startswith("#")))
+
+
+def normalise_name(name: str) -> str:
+    """Lower case, words of letters and digits only ("Pizza-Cutter!" -> "pizza cutter")."""
+    return " ".join("".join(ch if ch.isalnum() else " " for ch in name.lower()).split())
+
+
+@lru_cache(maxsize=1)
+def _listed() -> frozenset[str]:
+    return frozenset(normalise_name(n) for n in object_vocabulary())
+
+
+def is_listed(name: str) -> bool:
+    """True when `name` (case and punctuation aside) is one of the vocabulary's names."""
+    return normalise_name(name) in _listed()

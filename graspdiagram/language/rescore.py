@@ -11,7 +11,9 @@ guess freely, yet the right sentence is often nearly as likely to it once it is 
    before it;
 3. every candidate and every original hypothesis is scored by Whisper's decoder on the same
    audio (log P(text | audio), teacher forced, whisper_decoder.py), plus a log-prior bonus
-   for a stored name in a pick and for a vocabulary name in a learn;
+   for a stored name in a pick and for a vocabulary name in a learn (in full only where the
+   name is spelt like a heard phrase: a name only the acoustic shortlist brought in, "keys"
+   where the beam said "kazoo", gets less, RescoreConfig.prior);
    when no hypothesis holds a command at all ("A bit of a tape measure up."), the plain
    command frames (COMMAND_FRAMES: "pick up the _", "learn the _", ...) take their place,
    after the hypothesis's wake word if it has one, so a command that the beam lost
@@ -20,23 +22,18 @@ guess freely, yet the right sentence is often nearly as likely to it once it is 
    any known or listed name ("pick up the laptop" stays unknown; a learn of "ukulele" stays
    "ukulele"). When the best and the best candidate for *another* object are closer than
    `ambiguity_margin`, the transcript is marked ambiguous and the interpreter refuses:
-   an "unknown, say again" is better than picking the wrong object.
+   an "unknown, say again" is better than picking the wrong object. The transcript also
+   says where the chosen object comes from and its lead over the best rival, so that the
+   interpreter can ask before a learn it is unsure of (interpret.ConfirmConfig).
 5. All this runs first on a 10 s encoder window (fast); only where it gives no sure command
    (is_sure: a command on a stored or listed name without a close rival) is the clip heard
-   again in Whisper's native 30 s window. Dev set: 0.650 right / 0.263 refused / 0.087 wrong
-   against one 30 s pass 0.625 / 0.300 / 0.075 (docs/results/2026-12-16); 41% of the dev
-   clips take the second pass (62% of those are learns, whose names are often not in the
-   vocabulary). Reported set, 2-core Skylake Xeon: median latency 0.63 s against 1.02 s.
+   again in Whisper's native 30 s window.
 
-The bonuses and the margin were chosen on the voice benchmark's development set (`graspdiagram
-bench voice --set dev`: other voices, names and phrasings than the reported set), tiny.en:
-free beam search 0.504 right / 0.300 refused / 0.196 wrong action; rescored 0.575 / 0.342 /
-0.083 (scored without the prompt: 0.554 / 0.346 / 0.100); with the verb-frame slots, the
-command-frame fallback and a heard name's own prior (added later) 0.588 / 0.325 / 0.087.
+The bonuses, the spelling ramp and the margin were chosen on the voice benchmark's development set (`graspdiagram
+bench voice --set dev`: other voices, names and phrasings than the reported set).
 The bonuses are large (4 and 6 nats) because tiny.en, once it has misheard an espeak voice,
 finds the right sentence far less likely than its own mishearing; the pick bonus stops short of forcing an unknown name
-onto a stored one (10 picks of objects not in the store, dev voices: the heard sentence led
-the best stored-name one by 5.6-15.7 nats, so none was forced).
+onto a stored one.
 """
 
 from __future__ import annotations
@@ -49,12 +46,13 @@ from typing import Sequence
 
 import numpy as np
 
-from graspdiagram.language.asr import Decoding, Transcript, WhisperRecognizer
+from graspdiagram.language.asr import (HEARD, KNOWN, LISTED, Decoding, Transcript, WhisperConfig,
+                                      WhisperRecognizer)
 from graspdiagram.language.audio import AudioClip
+from graspdiagram.language.denoise import DenoiseConfig
 from graspdiagram.language.intent import DATIVE_VERBS, LEARN, PICK, TRAILER_WORDS, parse_command
 from graspdiagram.language.object_vocabulary import object_vocabulary
-
-HEARD, KNOWN, LISTED = "heard", "known", "listed"  # where a candidate's object comes from
+from graspdiagram.language.whisper_decoder import WhisperTextDecoder
 
 
 @dataclass(frozen=True)
@@ -75,10 +73,26 @@ class RescoreConfig:
     # Encoder window of a first, faster pass (asr.WhisperConfig.window_s); a transcript that
     # is not sure (is_sure) is heard again in the full window. None: one pass, full window.
     first_window_s: float | None = 10.0
+    # A vocabulary name gets its full bonus only where it is spelt like something heard (a
+    # correction: "hand rush" -> "hair brush"); one that only the acoustic shortlist brought
+    # in ("keys" where the beam said "kazoo") gets less, down to none at or below
+    # `listed_zero_similarity` (spelling_similarity). Both 0: the full bonus always.
+    listed_zero_similarity: float = 0.3
+    listed_full_similarity: float = 0.6
 
-    def bonus(self, kind: str) -> float:
-        """The log-prior of a candidate's object by where it comes from."""
-        return self.known_bonus if kind == KNOWN else self.listed_bonus if kind == LISTED else 0.0
+    def prior(self, kind: str, similarity: float = 1.0) -> float:
+        """The log-prior of a candidate's object by where it comes from and, for a vocabulary
+        name, how alike it is spelt to the nearest heard object phrase."""
+        if kind == KNOWN:
+            return self.known_bonus
+        if kind != LISTED:
+            return 0.0
+        lo, hi = self.listed_zero_similarity, self.listed_full_similarity
+        if similarity >= hi:
+            return self.listed_bonus
+        if hi <= lo:
+            return 0.0
+        return self.listed_bonus * max(0.0, (similarity - lo) / (hi - lo))
 
 
 @dataclass(frozen=True)
@@ -88,9 +102,10 @@ class Candidate:
     object: str
     kind: str  # HEARD, KNOWN or LISTED
     score: float = 0.0  # log P(text | audio)
+    prior: float = 0.0  # RescoreConfig.prior of its object
 
-    def total(self, config: RescoreConfig) -> float:
-        return self.score + config.bonus(self.kind)
+    def total(self) -> float:
+        return self.score + self.prior
 
 
 # ---- candidates --------------------------------------------------------------------------------
@@ -166,6 +181,13 @@ def command_slots(text: str) -> list[_Slot]:
     return list(unique.values())
 
 
+def heard_phrases(hypotheses: Sequence[str], slots: Sequence[_Slot]) -> list[str]:
+    """What the beam heard where an object is named: the hypotheses' object phrases, and the
+    slots' (for command frames: the words after the wake word)."""
+    phrases = [parse_command(h).object for h in hypotheses] + [slot.heard for slot in slots]
+    return [p for p in dict.fromkeys(phrases) if p]
+
+
 # The plain frames of a command: (text before the object, text after it, intent).
 COMMAND_FRAMES = (
     ("pick up the", ".", PICK), ("pick the", " up.", PICK), ("grab the", ".", PICK),
@@ -212,8 +234,6 @@ class CommandRecognizer:
         self._tokenizer = None
 
     def load(self):
-        from graspdiagram.language.whisper_decoder import WhisperTextDecoder
-
         self.whisper.load()
         if self._decoder is None:
             self._decoder = WhisperTextDecoder(self.whisper.model_dir, threads=self.whisper.config.cpu_threads,
@@ -262,10 +282,12 @@ class CommandRecognizer:
         heard_scores = dec.score(state, [encode(h) + [tok.eot] for h in hypotheses])
         for text, score in zip(hypotheses, heard_scores):
             command = parse_command(text)
-            out[text] = Candidate(text, command.intent, command.object, self.kind_of(command, known), float(score))
+            kind = self.kind_of(command, known)
+            out[text] = Candidate(text, command.intent, command.object, kind, float(score), self.config.prior(kind))
         slots = [slot for h in hypotheses for slot in command_slots(h)]
         if not slots and self.config.command_frames:  # the best hypothesis's words only
             slots = frame_slots(hypotheses[0])
+        heard_objects = heard_phrases(hypotheses, slots)
         unique: dict[tuple, _Slot] = {}
         for slot in slots:  # a pick's names do not depend on what was heard (all stored names, when few)
             heard = slot.heard if slot.intent == LEARN or len(known) > self.config.max_known else ""
@@ -275,22 +297,28 @@ class CommandRecognizer:
         for slot, slot_state in zip(slots, slot_states):
             names = self._names_for(slot, known, slot_state, encode)
             texts = [f"{slot.prefix} {name}{slot.suffix}" for name, _ in names]
-            fresh = [(t, n, k, encode(f"{n}{slot.suffix}") + [tok.eot]) for t, (n, k) in zip(texts, names)
-                     if t not in out]
+            fresh = [(t, n, k, encode(f"{n}{slot.suffix}") + [tok.eot], self.prior_of(n, k, heard_objects))
+                     for t, (n, k) in zip(texts, names) if t not in out]
             # A candidate's score only falls with each token, so one whose first token already
             # leaves it a margin below the best so far can neither win nor be a close rival
             # (choose): it is not scored further. The chosen command stays the same, and most of
             # a pick's names stop here.
             if self.config.prune:
-                floor = max(c.total(self.config) for c in out.values()) - self.config.ambiguity_margin
+                floor = max(c.total() for c in out.values()) - self.config.ambiguity_margin
                 fresh = [f for f in fresh if slot_state.prefix_score + float(slot_state.last_logprobs[f[3][0]])
-                         + self.config.bonus(f[2]) > floor]
+                         + f[4] > floor]
             if not fresh:
                 continue
-            scores = dec.score(slot_state, [tokens for *_, tokens in fresh])
-            for (text, name, kind, _), score in zip(fresh, scores):
-                out[text] = Candidate(text, slot.intent, name, kind, slot_state.prefix_score + float(score))
+            scores = dec.score(slot_state, [tokens for _, _, _, tokens, _ in fresh])
+            for (text, name, kind, _, prior), score in zip(fresh, scores):
+                out[text] = Candidate(text, slot.intent, name, kind, slot_state.prefix_score + float(score), prior)
         return sorted(out.values(), key=lambda c: -c.score)
+
+    def prior_of(self, name: str, kind: str, heard: Sequence[str]) -> float:
+        """RescoreConfig.prior of a name put into a slot, by its spelling against the heard phrases."""
+        if kind != LISTED:
+            return self.config.prior(kind)
+        return self.config.prior(kind, max((spelling_similarity(name, h) for h in heard), default=0.0))
 
     def kind_of(self, command, known: list[str]) -> str:
         """Where a heard hypothesis's object stands, as for a candidate made from it: a heard
@@ -328,7 +356,7 @@ class CommandRecognizer:
         actionable = [c for c in candidates if c.intent in (PICK, LEARN) and c.object]
         if not actionable:
             return base
-        ranked = sorted(candidates, key=lambda c: -c.total(self.config))
+        ranked = sorted(candidates, key=lambda c: -c.total())
         best = ranked[0]
         if best.intent not in (PICK, LEARN) or not best.object:
             return replace(base, text=best.text, rescored=True, alternatives=())
@@ -337,18 +365,17 @@ class CommandRecognizer:
         rivals = [c for c in ranked[1:] if c.object and not same(c)
                   and (c.intent == LEARN or c.intent == PICK and c.kind == KNOWN)]
         ambiguous = ()
-        if rivals and best.total(self.config) - rivals[0].total(self.config) < self.config.ambiguity_margin:
+        margin = best.total() - rivals[0].total() if rivals else None
+        if margin is not None and margin < self.config.ambiguity_margin:
             ambiguous = (best.object, rivals[0].object)
-        return replace(base, text=best.text, rescored=True, ambiguous=ambiguous, alternatives=())
+        return replace(base, text=best.text, rescored=True, ambiguous=ambiguous, alternatives=(),
+                       object_kind=best.kind, margin=margin)
 
 
 def make_recognizer(model_dir: str | None = None, window_s: float = 30.0, first_window_s: float | None = 10.0,
                     encoder: str = "auto", denoise: bool = True, rescore: bool = True):
     """The recognizer `hear` and `bench voice` run: Whisper, rescored as commands unless
     `rescore` is False (then Whisper's free transcript, one pass in `window_s`)."""
-    from graspdiagram.language.asr import WhisperConfig
-    from graspdiagram.language.denoise import DenoiseConfig
-
     whisper = WhisperRecognizer(WhisperConfig(model_dir=model_dir, window_s=window_s, encoder=encoder,
                                               denoise=DenoiseConfig(enabled=denoise)))
     return CommandRecognizer(whisper, RescoreConfig(first_window_s=first_window_s)) if rescore else whisper

@@ -3,7 +3,7 @@
     audio (AudioClip) ─► SpeechRecognizer ─► transcript (Transcript) ─► CommandInterpreter ─► command (Interpretation)
                               ▲ hotwords (list[str]) ◄──────────────────────── known_names ┘
 
-Both systems work in periodic (and forced) unrestricted updates (recognition takes ~0.5 s of CPU): when
+Both systems work in periodic (and forced) unrestricted updates (recognition is heavy): when
 the input carries a new sequence number, the update does the work and holds the result in
 abstract state; the output ports only copy that state (no direct feedthrough, so the
 hotwords loop above is legal). A clip that holds no speech becomes a transcript with an
@@ -23,7 +23,8 @@ from graspdiagram.errors import GraspDiagramError
 from graspdiagram.language import semantic
 from graspdiagram.language.asr import Recognizer, Transcript
 from graspdiagram.language.audio import AudioClip, check_speech
-from graspdiagram.language.interpret import Interpretation, interpret_transcript
+from graspdiagram.language.interpret import (CONFIRM, ConfirmConfig, Interpretation, interpret_answer,
+                                             interpret_transcript)
 
 NamesSource = Callable[[], tuple[list[str], np.ndarray]]
 
@@ -66,13 +67,16 @@ class CommandInterpreter(LeafSystem):
 
     `names_source` returns (names, embeddings) of the known objects, e.g. the bound method
     ObjectStore.name_embeddings; it is read again for every new transcript, so an object
-    learned meanwhile is known at once.
+    learned meanwhile is known at once. While the command held is a "confirm" (the robot asked
+    "did you say X?"), the next transcript is taken as its answer (interpret.interpret_answer).
     """
 
     def __init__(self, names_source: NamesSource, encoder: semantic.SentenceEncoder | None = None,
-                 threshold: float = semantic.DEFAULT_THRESHOLD, period_s: float = 0.05):
+                 threshold: float = semantic.DEFAULT_THRESHOLD, period_s: float = 0.05,
+                 confirm: ConfirmConfig | None = ConfirmConfig()):
         super().__init__()
         self._names_source = names_source
+        self._confirm = confirm
         self._encoder = encoder
         self._threshold = threshold
         self._transcript = self.DeclareAbstractInputPort("transcript", AbstractValue.Make(Transcript()))
@@ -96,7 +100,11 @@ class CommandInterpreter(LeafSystem):
         if transcript.sequence < 0 or transcript.sequence == held.sequence:
             return
         names, embeddings = self._names_source()
-        result = interpret_transcript(transcript, names, embeddings, threshold=self._threshold,
-                                      encoder=self._encoder)
+        if held.intent == CONFIRM:  # this transcript answers the question held
+            result = interpret_answer(held, transcript, names, embeddings, threshold=self._threshold,
+                                      encoder=self._encoder, confirm=self._confirm)
+        else:
+            result = interpret_transcript(transcript, names, embeddings, threshold=self._threshold,
+                                          encoder=self._encoder, confirm=self._confirm)
         state.get_mutable_abstract_state(self._command).set_value(replace(result, sequence=transcript.sequence))
         state.get_mutable_abstract_state(self._names).set_value(list(names))

@@ -1,8 +1,8 @@
 """Whisper's text decoder in torch, to score given texts against one clip (teacher forcing).
 
 CTranslate2 runs the encoder and the free beam search fast, but it cannot tell how likely a
-*given* sentence is (its `align` recomputes the cross-attention keys for every candidate,
-~65 ms each). Rescoring command candidates ("pick up the glue stick" vs "... blue stick")
+*given* sentence is (its `align` recomputes the cross-attention keys for every candidate).
+Rescoring command candidates ("pick up the glue stick" vs "... blue stick")
 needs exactly that, for tens of candidates per clip, so the decoder is re-implemented here
 over the same weights, read from the CTranslate2 `model.bin` (WhisperSpec, float16/float32):
 the cross-attention keys and values of a clip are computed once, the shared prompt once, and
@@ -10,8 +10,8 @@ every candidate then costs only its own few tokens.
 
 Scores are sums of natural-log probabilities over the full vocabulary (so the end-of-text
 token can be scored too: a candidate that stops early is penalised where the audio goes on).
-The big matrix products run in bfloat16 where the CPU has bf16 units (AMX / AVX512-BF16:
-3-4x faster; the log-probabilities move by ~0.05), the rest in float32.
+The big matrix products run in bfloat16 where the CPU has bf16 units (AMX / AVX512-BF16),
+the rest in float32.
 """
 
 from __future__ import annotations
@@ -26,6 +26,9 @@ from typing import Sequence
 import numpy as np
 
 from graspdiagram.errors import ModelFileError
+
+# torch is imported inside the functions that run the network (deferred): it costs seconds, and
+# asr.py imports this module for its encoder choice even when only CTranslate2 runs.
 
 _DTYPES = {0: np.float32, 1: np.int8, 2: np.int16, 3: np.int32, 4: np.float16}
 _GELU, _GELU_TANH = 3, 1  # ctranslate2.specs.common_spec.Activation

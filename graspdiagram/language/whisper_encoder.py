@@ -1,12 +1,10 @@
 """Whisper's audio encoder in torch: bfloat16 where the CPU has bf16 units, else float32.
 
 CTranslate2 runs the encoder in int8 on CPUs (it has no bfloat16 path there). Where the CPU
-multiplies bf16 natively (AMX / AVX512-BF16) the same weights in torch bfloat16 take 0.09 s
-for a 30 s window on 2 cores against CTranslate2's 0.24 s, and are closer to the float32
-model (mean relative error of the encoder output 1.3% against CTranslate2 float32; int8:
-5.5%; torch float32: 2e-6, i.e. the same network). Where the CPU has no int8 dot products
-(VNNI) either, as on a Skylake Xeon, int8 is slow too, and torch float32 wins (0.5 s vs
-0.8 s). Which one runs is WhisperConfig.encoder's choice ("auto").
+multiplies bf16 natively (AMX / AVX512-BF16) the same weights run here in torch bfloat16,
+faster than CTranslate2's int8 and closer to the float32 model; where the CPU has no int8
+dot products (VNNI) either, int8 is slow too and torch float32 runs instead. Which one runs
+is WhisperConfig.encoder's choice ("auto").
 """
 
 from __future__ import annotations
@@ -18,6 +16,8 @@ import numpy as np
 
 from graspdiagram.errors import ModelFileError
 from graspdiagram.language.whisper_decoder import block_weights, linear_weights, norm_weights, read_ct2_variables
+
+# torch is imported inside the functions that run the network (deferred): see whisper_decoder.py.
 
 
 class WhisperAudioEncoder:
