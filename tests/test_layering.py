@@ -25,7 +25,7 @@ LAYERS = [
     {"learning"},
     {"station", "perception"},
     {"registration", "control", "simulated"},
-    {"single_demo"},
+    {"single_demo", "imitation"},
     {"bench"},
     {"commands", "cli"},
 ]

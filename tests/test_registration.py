@@ -8,6 +8,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 
 from graspdiagram.errors import PerceptionError
 from graspdiagram.geometry import look_at
+from graspdiagram.perception.size_cue import stored_size
 from graspdiagram.registration.grasp_from_hand import object_frame
 from graspdiagram.registration.register import register_object
 from graspdiagram.simulated.demonstration import simulate_demonstration
@@ -71,6 +72,10 @@ def test_registration_stores_every_field(demo, store, encoder):
     assert stored.grasp.frame == "object" and stored.grasp.X_FG.shape == (4, 4)
     assert 0.03 < stored.grasp.width < 0.15
     assert stored.extra["handedness"] == "Right" and stored.method == "imitation"
+    # the size cue's measurement (perception/size_cue.py), kept through the store
+    size = stored_size(stored)
+    assert size is not None and size == stored_size(result.learned)
+    assert 0.04 < size.width <= size.length < 0.2
 
 
 X_WC_OTHER = look_at([0.62, -0.40, 0.55], [0.48, -0.03, 0.05])  # the grasp image's camera

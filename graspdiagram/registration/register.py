@@ -30,6 +30,7 @@ from graspdiagram.perception.hands.mediapipe_tracker import MediaPipeHandTracker
 from graspdiagram.perception.hands.pinch import pinch_frame
 from graspdiagram.perception.segmentation.base import check_images, valid_depth
 from graspdiagram.perception.segmentation.tabletop import TabletopSegmenter
+from graspdiagram.perception.size_cue import SIZE_KEY, measure_points
 from graspdiagram.registration.grasp_from_hand import (
     GraspFromHandConfig,
     grasp_in_object,
@@ -288,6 +289,7 @@ def register_object(
             "bbox": [int(v) for v in segment.bbox],
             "centroid_px": [float(v) for v in segment.centroid_px],
             "X_WO": X_WO.tolist(),
+            SIZE_KEY: measure_points(points_W, up_W).as_dict(),
             "X_WG": X_WG.tolist(),
             "X_WC_object": X_obj.tolist(),
             "X_WC_grasp": X_grasp.tolist(),

@@ -1,0 +1,172 @@
+"""Grasp transfer: the grasp a person showed at registration becomes a gripper pose for the
+object where the Matcher found it (seed 000, section III-C).
+
+The stored grasp is G in the object frame O (registration/grasp_from_hand.py). For a found
+segment the new X_WO is rebuilt the way registration built it:
+- origin: the 3D centroid of the segment's depth points, in W;
+- +Z_O: the table normal (up);
+- +X_O: the stored +X_O turned by the Matcher's aligned rotation. The stored +X_O is projected
+  into the registration camera's image, turned there by the rotation (rad, +u toward +v, the
+  stored image into the found segment's pose), and the turned image direction at the found
+  segment's centroid is lifted back onto the horizontal plane through the centroid with the
+  current camera. So cameras that look at the table at an angle, or from other poses than at
+  registration, give the same yaw.
+Then X_WG = X_WO X_OG (grasp_from_hand.transfer_grasp), and the approach (pre-grasp) pose backs
+off along the stored grasp's approach axis -Z_G: the approach the person's hand came from.
+
+A plan the arm cannot carry out is refused with a reason (a GraspPlan with ok False, not an
+exception): G or the pre-grasp out of the arm's reach (distance from the arm's base), or a
+fingertip below the table top plus a margin.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from graspdiagram.errors import PerceptionError
+from graspdiagram.geometry import frame_from_axes, inverse, transform_points
+from graspdiagram.perception.size_cue import segment_points_C
+from graspdiagram.registration.grasp_from_hand import transfer_grasp
+from graspdiagram.values import CameraIntrinsics, LearnedObject, Segment
+
+UP_W = np.array([0.0, 0.0, 1.0])  # the world's table normal (station/scene.py: W on the table top)
+
+
+@dataclass(frozen=True)
+class GraspTransferConfig:
+    base_W: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the arm's base, in W
+    min_reach: float = 0.15  # metres from the base: closer is inside the arm's own body
+    max_reach: float = 0.80  # metres from the base (Panda 0.855, Gen3 0.902, less a margin)
+    table_z: float = 0.0  # the table top's height in W
+    table_margin: float = 0.005  # fingertips must stay this far above the table top
+    finger_depth: float = 0.012  # the fingertips reach this far past G along +Z_G (half a pad, a margin)
+    finger_thickness: float = 0.01  # each finger's outer face lies this far beyond its pad
+    approach_distance: float = 0.10  # the pre-grasp pose backs off this far along -Z_G
+
+
+@dataclass
+class GraspPlan:
+    """Where the gripper goes for a found object, or why it does not go."""
+
+    ok: bool
+    reason: str = ""  # why not, for the user ("" when ok)
+    X_WG: np.ndarray | None = None  # the grasp pose
+    X_WPregrasp: np.ndarray | None = None  # the approach pose, before closing in
+    X_WO: np.ndarray | None = None  # the object frame rebuilt for the found segment
+    width: float = 0.0  # the opening width at the grasp (metres)
+    details: dict = field(default_factory=dict)  # reach, lowest fingertip z, yaw
+
+
+def _refuse(reason: str, **details) -> GraspPlan:
+    return GraspPlan(False, reason, details=details)
+
+
+def _image_angle(p0_W, p1_W, X_WC: np.ndarray, intrinsics: CameraIntrinsics) -> float:
+    """Image-plane angle (rad, +u toward +v) of the direction p0 -> p1 seen by camera C."""
+    uv = intrinsics.project(transform_points(inverse(X_WC), np.stack([p0_W, p1_W])))
+    d = uv[1] - uv[0]
+    return float(np.arctan2(d[1], d[0]))
+
+
+def _lift_to_plane(u: float, v: float, X_WC: np.ndarray, intrinsics: CameraIntrinsics,
+                   height: float) -> np.ndarray | None:
+    """Where the pixel's ray meets the horizontal plane z = height (None: it does not)."""
+    ray_W = X_WC[:3, :3] @ intrinsics.backproject(u, v, 1.0)
+    origin = X_WC[:3, 3]
+    if abs(ray_W[2]) < 1e-9:
+        return None
+    t = (height - origin[2]) / ray_W[2]
+    return origin + t * ray_W if t > 0 else None
+
+
+def _stored_pose(obj: LearnedObject):
+    extra = obj.extra or {}
+    if not all(k in extra for k in ("X_WO", "X_WC_object", "intrinsics")):
+        return None
+    w, h, fx, fy, cx, cy = extra["intrinsics"]
+    return (np.asarray(extra["X_WO"], float), np.asarray(extra["X_WC_object"], float),
+            CameraIntrinsics(int(w), int(h), float(fx), float(fy), float(cx), float(cy)))
+
+
+def found_object_frame(obj: LearnedObject, segment: Segment, depth: np.ndarray,
+                       intrinsics: CameraIntrinsics, X_WC: np.ndarray, rotation: float) -> np.ndarray:
+    """X_WO of the found segment (see the module docstring); raises PerceptionError."""
+    stored = _stored_pose(obj)
+    if stored is None:
+        raise PerceptionError(
+            f"the stored object {obj.name!r} lacks its registration pose (X_WO, camera pose, intrinsics)",
+            "teach the object again",
+        )
+    X_WO_reg, X_WC_reg, intrinsics_reg = stored
+    X_WC = np.asarray(X_WC, float)
+    points_W = transform_points(X_WC, segment_points_C(segment, depth, intrinsics))
+    if len(points_W) < 3:
+        raise PerceptionError(
+            f"the found segment has {len(points_W)} points with depth: no position for the grasp",
+            "check that the depth camera sees the object",
+        )
+    centroid = points_W.mean(axis=0)
+    p0 = X_WO_reg[:3, 3]
+    angle = _image_angle(p0, p0 + 0.05 * X_WO_reg[:3, 0], X_WC_reg, intrinsics_reg) + rotation
+    c_uv = intrinsics.project(transform_points(inverse(X_WC), centroid[None])[0])
+    step = 20.0  # pixels along the turned direction
+    q = _lift_to_plane(c_uv[0] + step * np.cos(angle), c_uv[1] + step * np.sin(angle), X_WC,
+                       intrinsics, centroid[2])
+    if q is None:
+        raise PerceptionError("the camera looks along the table: no in-plane direction for the grasp",
+                              "look at the table from above")
+    x = q - centroid
+    x -= (x @ UP_W) * UP_W
+    if np.linalg.norm(x) < 1e-9:
+        raise PerceptionError("the camera looks along the table: no in-plane direction for the grasp",
+                              "look at the table from above")
+    x /= np.linalg.norm(x)
+    return frame_from_axes(x, np.cross(UP_W, x), UP_W, centroid)
+
+
+def fingertips_W(X_WG: np.ndarray, width: float, config: GraspTransferConfig) -> np.ndarray:
+    """The four outer corners of the two fingertips (4, 3), the gripper open at `width`."""
+    y, z, o = X_WG[:3, 1], X_WG[:3, 2], X_WG[:3, 3]
+    half = 0.5 * width + config.finger_thickness
+    tip = o + config.finger_depth * z
+    return np.stack([tip + half * y, tip - half * y, o + half * y, o - half * y])
+
+
+def plan_grasp(obj: LearnedObject, segment: Segment, depth: np.ndarray, intrinsics: CameraIntrinsics,
+               X_WC, rotation: float, config: GraspTransferConfig | None = None) -> GraspPlan:
+    """The gripper pose for `obj` found as `segment` (depth, intrinsics, camera pose X_WC of the
+    image it was cut from; rotation: the Matcher's `aligned_rotation`), or a refusal."""
+    cfg = config or GraspTransferConfig()
+    if obj.grasp is None:
+        return _refuse(f"no grasp was stored for {obj.name!r}; teach it again")
+    X_WC = X_WC.GetAsMatrix4() if hasattr(X_WC, "GetAsMatrix4") else np.asarray(X_WC, float)
+    try:
+        X_WO = found_object_frame(obj, segment, depth, intrinsics, X_WC, rotation)
+        X_WG = transfer_grasp(obj.grasp, X_WO)
+    except PerceptionError as err:
+        return _refuse(f"{err.problem} ({err.fix})" if err.fix else err.problem)
+    back = np.eye(4)
+    back[2, 3] = -cfg.approach_distance
+    X_WPre = X_WG @ back
+    base = np.asarray(cfg.base_W, float)
+    reach = float(np.linalg.norm(X_WG[:3, 3] - base))
+    reach_pre = float(np.linalg.norm(X_WPre[:3, 3] - base))
+    lowest = float(fingertips_W(X_WG, obj.grasp.width, cfg)[:, 2].min())
+    details = {"reach_m": reach, "pregrasp_reach_m": reach_pre, "lowest_fingertip_z": lowest,
+               "yaw": float(np.arctan2(X_WO[1, 0], X_WO[0, 0]))}
+    where = np.round(X_WG[:3, 3], 3).tolist()
+    for label, r in (("the grasp", reach), ("the approach pose", reach_pre)):
+        if r > cfg.max_reach:
+            return _refuse(f"{label} at {where} is {r:.2f} m from the arm's base, beyond its reach "
+                           f"of {cfg.max_reach:.2f} m; move {obj.name!r} closer", **details)
+        if r < cfg.min_reach:
+            return _refuse(f"{label} at {where} is {r:.2f} m from the arm's base, closer than "
+                           f"{cfg.min_reach:.2f} m; move {obj.name!r} away from the robot", **details)
+    floor = cfg.table_z + cfg.table_margin
+    if lowest < floor:
+        return _refuse(f"the fingers would go {1000 * (floor - lowest):.1f} mm into the table (lowest "
+                       f"fingertip at z = {1000 * lowest:.1f} mm, table top + margin at "
+                       f"{1000 * floor:.1f} mm); teach {obj.name!r} with a grasp higher up", **details)
+    return GraspPlan(True, "", X_WG, X_WPre, X_WO, float(obj.grasp.width), details)

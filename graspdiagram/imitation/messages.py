@@ -1,0 +1,107 @@
+"""What the task supervisor exchanges with the systems around it: the motion system's commands
+and status, the requests it takes in, the outcomes it reports, and the Registrar it calls.
+
+Plain frozen dataclasses and enums, so that a motion system or a benchmark can name them
+without importing the supervisor.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from graspdiagram.imitation.grasp_transfer import GraspPlan
+from graspdiagram.values import CameraIntrinsics, HandLandmarks, LearnedObject
+
+
+class Motion(enum.Enum):
+    HOLD = "hold"  # stay where you are, gripper as it is
+    OBSERVE = "observe"  # the observe pose (the wrist camera over the workspace)
+    SCAN = "scan"  # scan pose `scan_index` (1..N)
+    GRASP = "grasp"  # approach, grasp, lift, hold the plan's grasp
+
+
+@dataclass(frozen=True)
+class MotionCommand:
+    kind: Motion = Motion.HOLD
+    sequence: int = 0  # a new command has a new sequence
+    scan_index: int = 0
+    plan: GraspPlan | None = None
+
+
+@dataclass(frozen=True)
+class MotionStatus:
+    """What the motion system reports about the command with `sequence`."""
+
+    sequence: int = -1
+    done: bool = False  # the pose is reached / the object is held (or it gave up: ok False)
+    ok: bool = True
+    phase: str = ""  # e.g. "approach", "grasp", "lift", "hold"
+    reason: str = ""  # why not, when ok is False
+
+
+@dataclass(frozen=True)
+class Request:
+    intent: str  # "learn" or "pick"
+    name: str  # the object (for a pick: the stored name the interpreter matched)
+    text: str  # what was heard
+    sequence: int  # the utterance's sequence
+    heard_at: float  # simulation time it arrived
+
+
+@dataclass(frozen=True)
+class StepTiming:
+    step: str
+    start: float
+    end: float
+    detail: str = ""
+
+    @property
+    def seconds(self) -> float:
+        return self.end - self.start
+
+
+class Result(enum.Enum):
+    NONE = "none"  # nothing finished yet
+    DONE = "done"
+    REFUSED = "refused"  # nothing stored, nothing moved
+    FAILED = "failed"  # tried, did not work (the motion system's reason)
+    NOT_FOUND = "not found"
+
+
+@dataclass(frozen=True)
+class Outcome:
+    result: Result = Result.NONE
+    message: str = ""
+    request: Request | None = None
+    steps: tuple[StepTiming, ...] = ()
+    number: int = 0  # counts outcomes: a new one has a higher number
+    learned: LearnedObject | None = None
+    plan: GraspPlan | None = None
+    looked_at: tuple[str, ...] = ()  # the views a pick searched
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """One camera view: what registration and grasp transfer need of it."""
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    X_WC: np.ndarray
+
+
+@dataclass(frozen=True)
+class RegistrationRequest:
+    name: str
+    object_view: Snapshot
+    grasp_view: Snapshot
+    intrinsics: CameraIntrinsics
+    hands: tuple[HandLandmarks, ...]
+
+
+# Registers and stores one object in one transaction, or raises GraspDiagramError (and stores
+# nothing). Production: imitation/registrar.py's store_registrar (registration/register.py).
+Registrar = Callable[[RegistrationRequest], LearnedObject]

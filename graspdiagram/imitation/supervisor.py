@@ -1,0 +1,371 @@
+"""The task supervisor (seed 000, Fig. 1): a state machine, as a Drake LeafSystem, that turns
+interpreted voice commands into registration and picking, one step at a time.
+
+    learn X: observe -> object image -> wait for the person's grasp -> grasp image -> register
+             (the Registrar: the store, in one transaction) -> confirm
+    pick X:  observe -> segment -> match (the Matcher, targeting X) -> grasp transfer ->
+             approach / grasp / lift / hold (the motion system) -> report;
+             not found at a view: scan pose 1..N, then "not found" with where it looked.
+
+Refusals come back as an Outcome on the output port, nothing stored and nothing moved: an
+empty or unknown name (with the known names), no hand, a registration the Registrar refuses
+(a hand touching nothing, an empty mask), a grasp out of reach or into the table. Requests
+heard while busy wait in a bounded queue; one that does not fit is refused with a message.
+Nothing is dropped silently; one log line (logger "graspdiagram.supervisor") per step.
+
+Messages are the types of imitation/messages.py; registration goes through a Registrar
+(production: imitation/registrar.py, the store in one transaction).
+
+Inputs (abstract): `command` (language.interpret.Interpretation; a new `sequence` is a new
+utterance), `hand_landmarks` (list[HandLandmarks]), `segments` (list[Segment]), `match`
+(perception.matcher_system.MatchResult), `motion_status` (MotionStatus), `color_image`
+(ImageRgba8U), `depth_image` (ImageDepth32F), `camera_pose` (RigidTransform X_WC).
+Outputs: `state` (str), `request` (Request or None), `outcome` (the last Outcome),
+`motion_command` (MotionCommand), `target_object` (str or None, for the Matcher).
+
+The whole machine lives in one abstract state (a SupervisorState, replaced, never mutated) and
+advances in a periodic unrestricted update; outputs only read it.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
+
+from graspdiagram.errors import GraspDiagramError
+from graspdiagram.imitation.grasp_transfer import GraspTransferConfig, plan_grasp
+from graspdiagram.imitation.messages import (
+    Motion,
+    MotionCommand,
+    MotionStatus,
+    Outcome,
+    Registrar,
+    RegistrationRequest,
+    Request,
+    Result,
+    Snapshot,
+    StepTiming,
+)
+from graspdiagram.language.intent import LEARN, PICK
+from graspdiagram.language.interpret import CONFIRM, Interpretation
+from graspdiagram.perception.matcher_system import MatchResult, MatchStatus, SupportProvider
+from graspdiagram.perception.size_cue import SizeCueConfig, measure_segment, size_similarity, stored_size
+from graspdiagram.values import CameraIntrinsics, HandLandmarks, LearnedObject
+
+LOG = logging.getLogger("graspdiagram.supervisor")
+
+
+class Phase(enum.Enum):
+    IDLE = "idle"
+    OBSERVE = "observe"
+    SCAN = "scan"
+    OBJECT_IMAGE = "object image"
+    WAIT_GRASP = "wait for grasp"
+    GRASP_IMAGE = "grasp image"
+    REGISTER = "register"
+    SEGMENT = "segment"
+    MATCH = "match"
+    TRANSFER = "grasp transfer"
+    GRASP = "approach, grasp, lift, hold"
+
+
+@dataclass(frozen=True)
+class SupervisorConfig:
+    period_s: float = 0.05  # how often the machine steps
+    queue_size: int = 3  # requests waiting while busy; one more is refused
+    scan_poses: int = 4  # scan poses visited after the observe pose before "not found"
+    settle_s: float = 0.3  # after a pose is reached: time for the segmenter to see the new view
+    match_settle_s: float = 0.2  # then: time for the Matcher to score it for the target
+    grasp_timeout_s: float = 30.0  # waiting for the person's grasp
+    motion_timeout_s: float = 30.0  # waiting for the motion system
+    transfer: GraspTransferConfig = field(default_factory=GraspTransferConfig)
+    # The size cue (perception/size_cue.py): a match whose metric size from depth scores below
+    # `min_size_similarity` against the stored size counts as not found at that view. Off until
+    # the bench on a development set says it wins; records without a stored size skip it.
+    size_cue: bool = False
+    min_size_similarity: float = 0.3
+    size: SizeCueConfig = field(default_factory=SizeCueConfig)
+
+
+@dataclass(frozen=True)
+class SupervisorState:
+    phase: Phase = Phase.IDLE
+    request: Request | None = None
+    queue: tuple[Request, ...] = ()
+    last_sequence: int = -1  # the last utterance taken in
+    step_start: float = 0.0
+    steps: tuple[StepTiming, ...] = ()
+    command: MotionCommand = MotionCommand()
+    view: int = 0  # 0: the observe pose, i: scan pose i
+    looked_at: tuple[str, ...] = ()
+    object_view: Snapshot | None = None
+    grasp_view: Snapshot | None = None
+    hands: tuple[HandLandmarks, ...] = ()
+    outcome: Outcome = Outcome()
+
+
+def _rgb(image: ImageRgba8U) -> np.ndarray:
+    return np.array(image.data[:, :, :3], np.uint8)
+
+
+def _depth(image: ImageDepth32F) -> np.ndarray:
+    return np.array(image.data[:, :, 0], np.float32)
+
+
+def _view_name(view: int) -> str:
+    return "the observe pose" if view == 0 else f"scan pose {view}"
+
+
+class TaskSupervisor(LeafSystem):
+    """See the module docstring."""
+
+    def __init__(self, objects: SupportProvider, registrar: Registrar, intrinsics: CameraIntrinsics,
+                 config: SupervisorConfig | None = None):
+        super().__init__()
+        self.objects = objects
+        self.registrar = registrar
+        self.intrinsics = intrinsics
+        self.config = cfg = config or SupervisorConfig()
+        self._command = self.DeclareAbstractInputPort("command", AbstractValue.Make(Interpretation()))
+        self._hands = self.DeclareAbstractInputPort("hand_landmarks", AbstractValue.Make([]))
+        self._segments = self.DeclareAbstractInputPort("segments", AbstractValue.Make([]))
+        self._match = self.DeclareAbstractInputPort(
+            "match", AbstractValue.Make(MatchResult(MatchStatus.NO_TARGET)))
+        self._motion = self.DeclareAbstractInputPort("motion_status", AbstractValue.Make(MotionStatus()))
+        self._color = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
+        self._depth_in = self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
+        self._pose = self.DeclareAbstractInputPort("camera_pose", AbstractValue.Make(RigidTransform()))
+        self._state = self.DeclareAbstractState(AbstractValue.Make(SupervisorState()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(cfg.period_s, 0.0, self._update)
+        held = {self.abstract_state_ticket(self._state)}
+        for name, make, get in (
+            ("state", lambda: AbstractValue.Make(""), lambda s: s.phase.value),
+            ("request", lambda: AbstractValue.Make(None), lambda s: s.request),
+            ("outcome", lambda: AbstractValue.Make(Outcome()), lambda s: s.outcome),
+            ("motion_command", lambda: AbstractValue.Make(MotionCommand()), lambda s: s.command),
+            ("target_object", lambda: AbstractValue.Make(None),
+             lambda s: s.request.name if s.request and s.request.intent == PICK else None),
+        ):
+            self.DeclareAbstractOutputPort(name, make, self._reader(get), held)
+
+    def _reader(self, get):
+        def calc(context, value):
+            value.set_value(get(self.state(context)))
+        return calc
+
+    def state(self, context) -> SupervisorState:
+        return context.get_abstract_state(self._state).get_value()
+
+    # -- the update -------------------------------------------------------------------------
+
+    def _update(self, context, drake_state):
+        t = context.get_time()
+        s = self._take_in(self.state(context), self._command.Eval(context), t)
+        if s.phase is Phase.IDLE and s.queue:
+            s = self._start(s, t)
+        if s.phase is not Phase.IDLE:
+            s = self._advance(s, context, t)
+        drake_state.get_mutable_abstract_state(self._state).set_value(s)
+
+    def _take_in(self, s: SupervisorState, cmd: Interpretation, t: float) -> SupervisorState:
+        """A new utterance: queued as a request, or refused at once."""
+        if cmd.sequence < 0 or cmd.sequence == s.last_sequence:
+            return s
+        s = replace(s, last_sequence=cmd.sequence)
+        if cmd.intent not in (LEARN, PICK):
+            if cmd.intent == CONFIRM:  # a question to the person, answered by the next utterance
+                LOG.info("t=%.2f heard %r: asking %s", t, cmd.text, cmd.message)
+                return s
+            return self._refuse_now(s, cmd, t, cmd.message or f"not a command: {cmd.text!r}")
+        name = " ".join(((cmd.match if cmd.intent == PICK else cmd.object) or "").split())
+        if not cmd.ok:
+            return self._refuse_now(s, cmd, t, cmd.message or "the command cannot be carried out")
+        if not name:
+            return self._refuse_now(s, cmd, t, "which object? the name is empty")
+        if cmd.intent == PICK and name not in self._known():
+            known = ", ".join(sorted(self._known())) or "none yet"
+            return self._refuse_now(s, cmd, t, f"unknown object {name!r}; known objects: {known}")
+        request = Request(cmd.intent, name, cmd.text, cmd.sequence, t)
+        busy = s.phase is not Phase.IDLE or s.queue
+        if len(s.queue) >= self.config.queue_size:
+            current = f"'{s.request.intent} {s.request.name}'" if s.request else "other requests"
+            return self._finish_outcome(s, Outcome(
+                Result.REFUSED, f"busy with {current} and {len(s.queue)} requests waiting; "
+                f"'{request.intent} {request.name}' was not taken: say it again later",
+                request, number=s.outcome.number + 1), t, keep_current=True)
+        if busy:
+            LOG.info("t=%.2f queued '%s %s' (%d waiting)", t, request.intent, request.name, len(s.queue) + 1)
+        return replace(s, queue=s.queue + (request,))
+
+    def _known(self) -> list[str]:
+        return [o.name for o in self.objects.list_objects()]
+
+    def _refuse_now(self, s, cmd: Interpretation, t, message) -> SupervisorState:
+        request = Request(cmd.intent, (cmd.match or cmd.object or "").strip(), cmd.text, cmd.sequence, t)
+        outcome = Outcome(Result.REFUSED, message, request, number=s.outcome.number + 1)
+        return self._finish_outcome(s, outcome, t, keep_current=True)
+
+    def _finish_outcome(self, s, outcome: Outcome, t, keep_current=False) -> SupervisorState:
+        req = outcome.request
+        LOG.info("t=%.2f %s '%s %s': %s", t, outcome.result.value, req.intent if req else "",
+                 req.name if req else "", outcome.message)
+        if keep_current:
+            return replace(s, outcome=outcome)
+        return replace(SupervisorState(), queue=s.queue, last_sequence=s.last_sequence, outcome=outcome,
+                       command=self._command_for(s, Motion.HOLD))
+
+    def _start(self, s: SupervisorState, t: float) -> SupervisorState:
+        request, queue = s.queue[0], s.queue[1:]
+        LOG.info("t=%.2f start '%s %s' (heard %r)", t, request.intent, request.name, request.text)
+        s = replace(s, request=request, queue=queue, steps=(), looked_at=(), view=0, object_view=None,
+                    grasp_view=None, hands=())
+        return self._go(s, Phase.OBSERVE, t, self._command_for(s, Motion.OBSERVE))
+
+    def _command_for(self, s, kind: Motion, scan_index: int = 0, plan=None) -> MotionCommand:
+        return MotionCommand(kind, s.command.sequence + 1, scan_index, plan)
+
+    def _go(self, s, phase: Phase, t: float, command: MotionCommand | None = None) -> SupervisorState:
+        return replace(s, phase=phase, step_start=t, command=command or s.command)
+
+    def _step_done(self, s, t: float, detail: str = "") -> SupervisorState:
+        step = StepTiming(s.phase.value, s.step_start, t, detail)
+        LOG.info("t=%.2f '%s %s' step %s: %.2f s%s", t, s.request.intent, s.request.name, step.step,
+                 step.seconds, f" ({detail})" if detail else "")
+        return replace(s, steps=s.steps + (step,))
+
+    def _end(self, s, t: float, result: Result, message: str, step: bool = True, **extra) -> SupervisorState:
+        if step:  # the step that ends the request
+            s = self._step_done(s, t, message if result is not Result.DONE else "")
+        outcome = Outcome(result, message, s.request, s.steps, s.outcome.number + 1,
+                          looked_at=s.looked_at, **extra)
+        return self._finish_outcome(s, outcome, t)
+
+    def _snapshot(self, context) -> Snapshot:
+        return Snapshot(_rgb(self._color.Eval(context)), _depth(self._depth_in.Eval(context)),
+                        self._pose.Eval(context).GetAsMatrix4())
+
+    def _motion_done(self, s, context, t) -> tuple[bool, MotionStatus | None]:
+        status: MotionStatus = self._motion.Eval(context)
+        if status.sequence == s.command.sequence and status.done:
+            return True, status
+        if t - s.step_start > self.config.motion_timeout_s:
+            return True, MotionStatus(s.command.sequence, True, False, reason=(
+                f"the arm did not get there within {self.config.motion_timeout_s:.0f} s"))
+        return False, None
+
+    def _advance(self, s: SupervisorState, context, t: float) -> SupervisorState:
+        cfg, req = self.config, s.request
+        if s.phase in (Phase.OBSERVE, Phase.SCAN):
+            done, status = self._motion_done(s, context, t)
+            if not done:
+                return s
+            if not status.ok:
+                return self._end(s, t, Result.FAILED,
+                                 f"could not reach {_view_name(s.view)}: {status.reason}")
+            s = self._step_done(s, t, _view_name(s.view))
+            return self._go(s, Phase.OBJECT_IMAGE if req.intent == LEARN else Phase.SEGMENT, t)
+        if s.phase is Phase.OBJECT_IMAGE:
+            s = replace(s, object_view=self._snapshot(context))
+            s = self._step_done(s, t)
+            return self._go(s, Phase.WAIT_GRASP, t)
+        if s.phase is Phase.WAIT_GRASP:
+            hands = [h for h in self._hands.Eval(context) if h.points_C is not None]
+            if hands:
+                s = self._step_done(s, t, f"{len(hands)} hand(s)")
+                return self._go(replace(s, hands=tuple(hands)), Phase.GRASP_IMAGE, t)
+            if t - s.step_start > cfg.grasp_timeout_s:
+                return self._end(s, t, Result.REFUSED, f"no hand seen within {cfg.grasp_timeout_s:.0f} s: "
+                                 f"show the grasp on {req.name!r} to the camera; nothing stored")
+            return s
+        if s.phase is Phase.GRASP_IMAGE:
+            s = self._step_done(replace(s, grasp_view=self._snapshot(context)), t)
+            return self._go(s, Phase.REGISTER, t)
+        if s.phase is Phase.REGISTER:
+            try:
+                learned = self.registrar(RegistrationRequest(req.name, s.object_view, s.grasp_view,
+                                                             self.intrinsics, s.hands))
+            except GraspDiagramError as err:
+                fix = f"; {err.fix}" if err.fix else ""
+                return self._end(s, t, Result.REFUSED, f"{req.name!r} not learned: {err.problem}{fix}")
+            return self._end(s, t, Result.DONE, f"learned {req.name!r}", learned=learned)
+        if s.phase is Phase.SEGMENT:
+            if t - s.step_start + 1e-9 < cfg.settle_s:
+                return s
+            segments = self._segments.Eval(context)
+            s = self._step_done(s, t, f"{len(segments)} segment(s) at {_view_name(s.view)}")
+            if not segments:
+                return self._next_view(s, context, t, "no segments")
+            return self._go(s, Phase.MATCH, t)
+        if s.phase is Phase.MATCH:
+            match: MatchResult = self._match.Eval(context)
+            if t - s.step_start + 1e-9 < cfg.match_settle_s or match.target_name != req.name:
+                if t - s.step_start > cfg.motion_timeout_s:
+                    return self._end(s, t, Result.FAILED, "the Matcher gave no result for the request")
+                return s
+            if not match.found:
+                s = self._step_done(s, t, f"{match.status.value} (best {match.score:.2f})")
+                return self._next_view(s, context, t, f"best score {match.score:.2f}")
+            obj = self.objects.get_object(req.name)
+            depth = _depth(self._depth_in.Eval(context))
+            X_WC = self._pose.Eval(context).GetAsMatrix4()
+            wrong_size = self._size_mismatch(obj, match, depth, X_WC)
+            if wrong_size:
+                s = self._step_done(s, t, f"candidate {match.segment_index}: {wrong_size}")
+                return self._next_view(s, context, t, wrong_size)
+            s = self._step_done(s, t, f"candidate {match.segment_index}, score {match.score:.2f}")
+            s = replace(s, looked_at=s.looked_at + (self._where(s, context),))
+            plan = plan_grasp(obj, match.segment, depth, self.intrinsics, X_WC, match.rotation, cfg.transfer)
+            s = self._go(s, Phase.TRANSFER, t)
+            if not plan.ok:
+                return self._end(s, t, Result.REFUSED,
+                                 f"found {req.name!r} but will not grasp it: {plan.reason}", plan=plan)
+            s = self._step_done(s, t)
+            return self._go(s, Phase.GRASP, t, self._command_for(s, Motion.GRASP, plan=plan))
+        if s.phase is Phase.GRASP:
+            done, status = self._motion_done(s, context, t)
+            if not done:
+                return s
+            if not status.ok:
+                return self._end(s, t, Result.FAILED, f"the grasp of {req.name!r} failed: {status.reason}",
+                                 plan=s.command.plan)
+            return self._end(s, t, Result.DONE, f"holding {req.name!r}", plan=s.command.plan)
+        return s
+
+    def _size_mismatch(self, obj: LearnedObject, match: MatchResult, depth, X_WC) -> str:
+        """Why the match's size rules it out ("" when it does not, or the cue is off)."""
+        stored = stored_size(obj)
+        if not self.config.size_cue or stored is None:
+            return ""
+        up_C = X_WC[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+        try:
+            size = measure_segment(match.segment, depth, self.intrinsics, up_C, self.config.size)
+        except GraspDiagramError as err:
+            return f"no size: {err.problem}"
+        score = size_similarity(size, stored, self.config.size)
+        if score >= self.config.min_size_similarity:
+            return ""
+        return (f"size {100 * size.length:.1f} x {100 * size.width:.1f} cm, stored "
+                f"{100 * stored.length:.1f} x {100 * stored.width:.1f} cm (similarity {score:.2f})")
+
+    def _where(self, s, context) -> str:
+        p = self._pose.Eval(context).translation()
+        return f"{_view_name(s.view)} (camera at {np.round(p, 2).tolist()})"
+
+    def _next_view(self, s, context, t, why: str) -> SupervisorState:
+        s = replace(s, looked_at=s.looked_at + (self._where(s, context),))
+        if s.view >= self.config.scan_poses:
+            where = "; ".join(s.looked_at)
+            return self._end(s, t, Result.NOT_FOUND, f"{s.request.name!r} not found; looked at {where}",
+                             step=False)
+        view = s.view + 1
+        LOG.info("t=%.2f '%s %s': not at %s (%s), scanning %s", t, s.request.intent, s.request.name,
+                 _view_name(s.view), why, _view_name(view))
+        s = replace(s, view=view)
+        return self._go(s, Phase.SCAN, t, self._command_for(s, Motion.SCAN, scan_index=view))

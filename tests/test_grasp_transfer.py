@@ -1,0 +1,75 @@
+"""Grasp transfer: the stored grasp follows the object to where it was found, or is refused."""
+
+import numpy as np
+import pytest
+
+from graspdiagram.imitation.grasp_transfer import GraspTransferConfig, plan_grasp
+from tests.box_scenes import (
+    HAMMER,
+    INTRINSICS,
+    aligned_rotation,
+    camera_above,
+    learned_hammer,
+    object_pose,
+    segment_of,
+    top_grasp,
+)
+
+
+def _find(obj, X_WO_true, X_WC, config=None):
+    segment, depth = segment_of(HAMMER, X_WO_true, X_WC)
+    return plan_grasp(obj, segment, depth, INTRINSICS, X_WC, aligned_rotation(obj, segment), config)
+
+
+def _angle_deg(R_a, R_b) -> float:
+    c = (np.trace(R_a.T @ R_b) - 1.0) / 2.0
+    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+
+
+@pytest.mark.parametrize("x, y, yaw, view", [
+    (0.55, 0.12, 1.2, (0.0, 0.0)),
+    (0.40, -0.15, -2.5, (0.02, -0.02)),
+    (0.60, 0.00, 3.0, (-0.03, 0.0)),
+])
+def test_known_pose_and_rotation_round_trip(x, y, yaw, view):
+    X_WO_reg_true = object_pose(0.45, 0.0, 0.3)
+    X_OtrueG = top_grasp(-0.03, 0.018)
+    obj = learned_hammer(X_WO_reg_true, camera_above((0.45, 0.0), 0.6), X_OtrueG)
+    X_WO_new = object_pose(x, y, 0.3 + yaw)
+    plan = _find(obj, X_WO_new, camera_above((x, y), 0.7, offset=view))
+    assert plan.ok, plan.reason
+    expected = X_WO_new @ X_OtrueG
+    assert np.linalg.norm(plan.X_WG[:3, 3] - expected[:3, 3]) < 0.002
+    assert _angle_deg(plan.X_WG[:3, :3], expected[:3, :3]) < 1.0
+    # the approach pose backs off along the demonstrated approach (+Z_G points down here)
+    assert plan.X_WPregrasp[2, 3] == pytest.approx(plan.X_WG[2, 3] + 0.10, abs=1e-6)
+    assert plan.width == pytest.approx(0.044)
+
+
+def test_out_of_reach_is_refused_with_the_reason():
+    X_WO = object_pose(0.45, 0.0, 0.3)
+    obj = learned_hammer(X_WO, camera_above((0.45, 0.0), 0.6), top_grasp(-0.03, 0.018))
+    far = object_pose(0.95, 0.2, 0.3)
+    plan = _find(obj, far, camera_above((0.95, 0.2), 0.7))
+    assert not plan.ok
+    assert "beyond its reach" in plan.reason and "move 'hammer' closer" in plan.reason
+    assert plan.X_WG is None
+    assert plan.details["reach_m"] > GraspTransferConfig().max_reach
+    # the same place is fine for an arm that reaches farther
+    assert _find(obj, far, camera_above((0.95, 0.2), 0.7), GraspTransferConfig(max_reach=1.2)).ok
+
+
+def test_fingers_into_the_table_are_refused_with_the_reason():
+    X_WO = object_pose(0.45, 0.0, 0.3)
+    low = learned_hammer(X_WO, camera_above((0.45, 0.0), 0.6), top_grasp(-0.03, 0.004))
+    plan = _find(low, object_pose(0.5, 0.1, 1.0), camera_above((0.5, 0.1), 0.7))
+    assert not plan.ok
+    assert "into the table" in plan.reason
+    assert plan.details["lowest_fingertip_z"] < 0.005
+
+
+def test_a_record_without_its_registration_pose_is_refused():
+    X_WO = object_pose(0.45, 0.0, 0.3)
+    obj = learned_hammer(X_WO, camera_above((0.45, 0.0), 0.6), top_grasp(-0.03, 0.018), extra=False)
+    plan = _find(obj, X_WO, camera_above((0.45, 0.0), 0.6))
+    assert not plan.ok and "teach the object again" in plan.reason
