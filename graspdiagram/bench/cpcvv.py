@@ -16,6 +16,7 @@ models/objects the two evaluation sets; anything else is external.
 
 from __future__ import annotations
 
+import functools
 import json
 import platform
 import time
@@ -34,8 +35,10 @@ from graspdiagram.learning.cpcvv.augment import net_input, to_tensor
 from graspdiagram.learning.cpcvv.match import CPCVVMatcher
 from graspdiagram.learning.cpcvv.weights import default_weights_dir, read_card, trained_classes
 from graspdiagram.paths import REPO_DIR, models_dir
+from graspdiagram.scaleout import IN_PROCESS, Job, Pool, in_process
 
 SYNTH_GENERATOR = "graspdiagram.data.synth_classes"  # the manifest's "generator" of `data synth`
+CLASSES_PER_JOB = 50  # classes one embedding job loads and embeds
 
 
 def cpcvv_sets(bench: str) -> dict[str, BenchSet]:
@@ -129,9 +132,30 @@ def cpcvv_set(data_root: Path, weights_dir: Path | None, include_training_classe
                                include_training_classes)
 
 
-def run_bench(data_root: Path, weights_dir: Path | None, cfg: BenchConfig, progress: bool = True) -> dict:
+@functools.lru_cache(maxsize=2)
+def _matcher(weights_dir: Path | None, threads: int | None) -> CPCVVMatcher:
+    """One matcher per process and weights folder (a worker loads the safetensors once)."""
+    return CPCVVMatcher.from_weights(weights_dir, threads=threads)
+
+
+def embed_classes(shared: tuple[Path | None, int | None], classes: list) -> tuple[np.ndarray, float]:
+    """A job: every image of `classes` as the nets see it, embedded: ((k, N, D) float32, the
+    seconds the embedding took)."""
+    matcher = _matcher(*shared)
+    x, _ = load_net_inputs(classes, matcher.input_size, progress=False)
+    t0 = time.perf_counter()
+    emb = torch.cat([matcher.ensemble.embeddings(x[s:s + 256]) for s in range(0, len(x), 256)], dim=1)
+    return emb.cpu().numpy(), time.perf_counter() - t0
+
+
+def run_bench(data_root: Path, weights_dir: Path | None, cfg: BenchConfig, progress: bool = True,
+              pool: Pool | None = None) -> dict:
+    """The embedding of every image is `pool`'s jobs, CLASSES_PER_JOB classes each (default
+    in-process; on Ray each worker loads the weights from weights_dir, a shared path); the
+    rounds, the voting and the matcher's latency run here."""
+    pool = pool or in_process()
     torch.set_num_threads(cfg.threads)
-    matcher = CPCVVMatcher.from_weights(weights_dir, threads=cfg.threads)
+    matcher = _matcher(weights_dir, cfg.threads)
     card = matcher.card
     bench_set = classify_cpcvv_data(data_root, card, cfg.include_training_classes)
     classes = scan_fss(data_root)
@@ -145,12 +169,14 @@ def run_bench(data_root: Path, weights_dir: Path | None, cfg: BenchConfig, progr
             f"({len(excluded)} were left out as training classes)",
             "use a data folder with more classes, or lower --ways")
 
-    x, labels = load_net_inputs(classes, matcher.input_size, progress)
     ens = matcher.ensemble
-    t0 = time.perf_counter()
-    emb = torch.cat([ens.embeddings(x[s:s + 256]) for s in
-                     tqdm(range(0, len(x), 256), desc="embed", disable=not progress)], dim=1)
-    t_embed = time.perf_counter() - t0
+    labels = np.concatenate([np.full(min(len(c.images), len(c.masks)), ci) for ci, c in enumerate(classes)])
+    batches = [classes[s:s + CLASSES_PER_JOB] for s in range(0, len(classes), CLASSES_PER_JOB)]
+    threads = cfg.threads if pool.kind == IN_PROCESS else None  # on Ray: the task's CPUs
+    parts = pool.map(embed_classes, [Job(f"classes-{b:05d}", (batch,), size=len(batch)) for b, batch in enumerate(batches)],
+                     shared=(weights_dir, threads), desc="embed", unit="class", progress=progress)
+    emb = torch.from_numpy(np.concatenate([e for e, _ in parts], axis=1))
+    t_embed = sum(seconds for _, seconds in parts)  # the embedding's own time, whatever ran it
 
     rng = np.random.default_rng(cfg.seed)
     per_round, pair_stats, t_heads, n_queries = [], [], 0.0, 0
@@ -197,6 +223,7 @@ def run_bench(data_root: Path, weights_dir: Path | None, cfg: BenchConfig, progr
         "ms_per_query": 1000.0 * (t_embed / len(labels) + t_heads / max(n_queries, 1)),
     }
     result.update(time_matcher(matcher, classes, cfg))
+    result.update(pool.describe())
     result["config"] = asdict(cfg)
     result["environment"] = {"torch": torch.__version__, "threads": cfg.threads,
                              "cpu": platform.processor() or platform.machine()}

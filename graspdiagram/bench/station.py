@@ -1,5 +1,6 @@
 """`graspdiagram bench station`: real-time factor per arm, with and without the wrist camera,
-and scripted grasp-and-lift success over random placements of the set's objects (SETS)."""
+and scripted grasp-and-lift success over random placements of the set's objects (SETS), one
+job per trial (graspdiagram.scaleout: in-process or on Ray)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from graspdiagram.bench.common import machine_info, median
 from graspdiagram.bench.sets import Chosen, grasp_sets
 from graspdiagram.control.scripted_pick import run_scripted_pick
 from graspdiagram.control.waypoints import Waypoint, WaypointPlayer
+from graspdiagram.scaleout import Job, Pool, in_process
 from graspdiagram.scenario import ObjectPlacement, Pose, RandomPlacement, Scenario, without_cameras
 from graspdiagram.station import ports
 from graspdiagram.station.factory import make_station
@@ -48,24 +50,32 @@ def _rtf_once(base: Scenario, arm: str, camera: bool, sim_seconds: float) -> flo
     return sim_seconds / (time.perf_counter() - start)
 
 
-def grasp_trials(base: Scenario, arm: str, trials: int, chosen: Chosen, progress: bool = True) -> dict:
-    """Scripted picks at `trials` random placements (position and yaw), trial i of object
-    i mod len(objects) with placement seed chosen.seeds[i]."""
-    rows = []
-    for i in tqdm(range(trials), desc=f"{arm} grasps", disable=not progress):
-        name, seed = chosen.objects[i % len(chosen.objects)], chosen.seeds[i]
-        scenario = without_cameras(dataclasses.replace(
-            base, arm=arm, objects=[ObjectPlacement(name)], placement=RandomPlacement(seed=seed)))
-        result = run_scripted_pick(scenario, name)
-        rows.append({"seed": seed, "object": name, **result.outcome.as_dict()})
+def grasp_trial(base: Scenario, arm: str, name: str, seed: int) -> dict:
+    """One scripted pick of `name` at the random placement of `seed` (a job: its row)."""
+    scenario = without_cameras(dataclasses.replace(
+        base, arm=arm, objects=[ObjectPlacement(name)], placement=RandomPlacement(seed=seed)))
+    result = run_scripted_pick(scenario, name)
+    return {"seed": seed, "object": name, **result.outcome.as_dict()}
+
+
+def grasp_jobs(arm: str, trials: int, chosen: Chosen) -> list[Job]:
+    """Trial i picks object i mod len(objects) with placement seed chosen.seeds[i]."""
+    return [Job(f"{arm}-{i:05d}", (arm, chosen.objects[i % len(chosen.objects)], chosen.seeds[i]))
+            for i in range(trials)]
+
+
+def grasp_summary(rows: list[dict]) -> dict:
     successes = sum(r["success"] for r in rows)
-    return {"grasp_trials": trials, "grasp_successes": successes, "grasp_success_rate": successes / max(trials, 1),
+    return {"grasp_trials": len(rows), "grasp_successes": successes, "grasp_success_rate": successes / max(len(rows), 1),
             "grasp_position_error_median": median(r["position_error"] for r in rows), "grasp_rows": rows}
 
 
 def bench_station(base: Scenario, arms: list[str], chosen: Chosen, runs: int = 3, sim_seconds: float = 4.0,
-                  trials: int = 20) -> dict:
-    """Each arm in `base` (the scenario's table and Drake configs), its objects replaced."""
+                  trials: int = 20, pool: Pool | None = None) -> dict:
+    """Each arm in `base` (the scenario's table and Drake configs), its objects replaced. The
+    real-time factors are timed here, one run at a time; the grasp trials of every arm are
+    `pool`'s jobs (default: in-process)."""
+    pool = pool or in_process()
     wrist = base.wrist_camera
     out = {"set": chosen.set.as_json(), "machine": machine_info(), "sim_seconds_per_run": sim_seconds,
            "runs": runs, "camera": {"width": wrist.width, "height": wrist.height, "fps": wrist.fps} if wrist else None,
@@ -79,6 +89,9 @@ def bench_station(base: Scenario, arms: list[str], chosen: Chosen, runs: int = 3
             "real_time_factor_camera_runs": with_cam,
             "real_time_factor_no_camera_runs": without,
         }
-        if trials > 0:
-            out[arm].update(grasp_trials(base, arm, trials, chosen))
+    jobs = [job for arm in arms for job in grasp_jobs(arm, trials, chosen)]
+    rows = pool.map(grasp_trial, jobs, shared=base, journal="grasps", desc="grasp trials")
+    for k, arm in enumerate(arms) if trials > 0 else ():
+        out[arm].update(grasp_summary(rows[k * trials:(k + 1) * trials]))
+    out.update(pool.describe())
     return out

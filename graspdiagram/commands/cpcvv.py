@@ -9,7 +9,7 @@ import argparse
 import json
 from pathlib import Path
 
-from graspdiagram.commands.options import Output, add_json_option, check_range
+from graspdiagram.commands.options import Output, add_json_option, add_scaleout_options, check_range, scaleout_from
 from graspdiagram.data.synth_classes import GENERATOR_VERSION, GENERATOR_VERSIONS  # numpy only
 from graspdiagram.errors import GraspDiagramError
 from graspdiagram.learning.cpcvv.catalog import BACKBONE_NAMES, COLOUR_DESCRIPTORS, MAX_FREEZE
@@ -38,6 +38,7 @@ def register(sub, bench_sub) -> None:
     p.add_argument("--size", type=int, default=160, help="image size in pixels")
     p.add_argument("--generator-version", type=int, choices=GENERATOR_VERSIONS, default=GENERATOR_VERSION,
                    help="shape generator version (older ones stay, to remake older weights' data)")
+    add_scaleout_options(p, "batch of classes", "workers write into --out (a shared folder on a cluster)")
     p.set_defaults(func=_data_synth)
 
     p = data.add_parser("render", help="render a folder of URDF/SDF/OBJ models")
@@ -47,6 +48,7 @@ def register(sub, bench_sub) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--size", type=int, default=160)
     p.add_argument("--limit", type=int, default=0, help="render only the first N models (0: all)")
+    add_scaleout_options(p, "batch of models", "workers read --models and write into --out (shared folders on a cluster)")
     p.set_defaults(func=_data_render)
 
     train = _group(sub, "train", "train networks")
@@ -78,6 +80,7 @@ def register(sub, bench_sub) -> None:
     p.add_argument("--test-fraction", type=float, default=0.1, help="share of classes held out for testing")
     p.add_argument("--device", default="auto", help="auto, cpu or cuda")
     p.add_argument("--quick", action="store_true", help="small, fast configuration (tests, smoke runs)")
+    add_scaleout_options(p, "net", "one GPU per net where the cluster has GPUs; workers read --data (a shared folder)")
     p.set_defaults(func=_train_cpcvv)
 
     p = bench_sub.add_parser("cpcvv", help="one-shot C-way accuracy and matching speed")
@@ -89,6 +92,7 @@ def register(sub, bench_sub) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--all-classes", action="store_true",
                    help="use every class, even ones the weights were trained on (not an honest test)")
+    add_scaleout_options(p, "batch of classes to embed", "workers read --data and --weights (shared folders on a cluster)")
     p.set_defaults(func=_bench_cpcvv)
 
     p = bench_sub.add_parser("colour", help="one-shot C-way accuracy of each colour descriptor alone")
@@ -104,21 +108,24 @@ def register(sub, bench_sub) -> None:
 def _data_synth(args) -> int:
     from graspdiagram.data.render import RenderConfig
     from graspdiagram.data.synthesize import synthesize_dataset
+    from graspdiagram.scaleout import open_pool
 
     for option in ("classes", "images", "size"):
         check_range(option, getattr(args, option), 1)
-    report = synthesize_dataset(args.out, args.classes, args.images, args.seed,
-                                RenderConfig(image_size=args.size),
-                                command=f"graspdiagram data synth --out {args.out} --classes {args.classes} "
-                                        f"--images {args.images} --seed {args.seed} --size {args.size} "
-                                        f"--generator-version {args.generator_version}",
-                                version=args.generator_version)
+    with open_pool(scaleout_from(args)) as pool:  # the class folders are what a rerun resumes from
+        report = synthesize_dataset(args.out, args.classes, args.images, args.seed,
+                                    RenderConfig(image_size=args.size),
+                                    command=f"graspdiagram data synth --out {args.out} --classes {args.classes} "
+                                            f"--images {args.images} --seed {args.seed} --size {args.size} "
+                                            f"--generator-version {args.generator_version}",
+                                    version=args.generator_version, pool=pool)
     return _print_render_report(report, args.out)
 
 
 def _data_render(args) -> int:
     from graspdiagram.data.model_files import discover_models
     from graspdiagram.data.render import RenderConfig, render_models
+    from graspdiagram.scaleout import open_pool
 
     for option in ("images", "size"):
         check_range(option, getattr(args, option), 1)
@@ -130,7 +137,8 @@ def _data_render(args) -> int:
     command = (f"graspdiagram data render --models {args.models} --out {args.out} "
                f"--images {args.images} --seed {args.seed} --size {args.size}"
                + (f" --limit {args.limit}" if args.limit else ""))
-    report = render_models(models, args.models, args.out, cfg, manifest_extra={"command": command})
+    with open_pool(scaleout_from(args)) as pool:  # the class folders are what a rerun resumes from
+        report = render_models(models, args.models, args.out, cfg, manifest_extra={"command": command}, pool=pool)
     return _print_render_report(report, args.out)
 
 
@@ -155,6 +163,7 @@ def _train_cpcvv(args) -> int:
     from graspdiagram.atomic import write_json
     from graspdiagram.learning.cpcvv.train import TrainConfig, train_cpcvv
     from graspdiagram.learning.cpcvv.weights import CARD_FILE
+    from graspdiagram.scaleout import open_pool
 
     cfg = TrainConfig.quick() if args.quick else TrainConfig()
     cfg.k = args.k
@@ -170,7 +179,9 @@ def _train_cpcvv(args) -> int:
     cfg.save_half = args.half
     if args.epochs is not None:
         cfg.epochs = args.epochs
-    card = train_cpcvv(args.data, args.out, cfg, command=_train_command(args))
+    with open_pool(scaleout_from(args)) as pool:
+        card = train_cpcvv(args.data, args.out, cfg, command=_train_command(args), pool=pool)
+        card.update(pool.describe())
     card["test"] = _test_held_out(args.data, args.out, len(card["split"]["test_classes"]))
     write_json(args.out / CARD_FILE, card, indent=1)
     print(json.dumps(card["validation"], indent=1))
@@ -195,12 +206,15 @@ def _bench_cpcvv(args) -> int:
     check_range("ways", args.ways, 2)
     check_range("episodes", args.episodes, 0)
     from graspdiagram.bench.cpcvv import BenchConfig, cpcvv_set, run_bench
+    from graspdiagram.scaleout import open_pool
 
     out = Output(args.json)
+    scaleout = scaleout_from(args)  # embeddings are not rows: nothing to resume
     out.say(cpcvv_set(args.data, args.weights, args.all_classes).announce())
     cfg = BenchConfig(ways=args.ways, episodes=args.episodes, seed=args.seed,
                       include_training_classes=args.all_classes)
-    result = run_bench(args.data, args.weights, cfg)
+    with open_pool(scaleout) as pool:
+        result = run_bench(args.data, args.weights, cfg, pool=pool)
     result["command"] = _bench_command(args)
     summary = {k: result.get(k) for k in ("classes", "queries", "ways", "accuracy_single",
                                       "accuracy_soft", "accuracy_hard", "ms_per_query", "ms_match_10x15")}

@@ -6,6 +6,10 @@
 - `--store PATH` is the object store file; left out, the store is paths.default_store_path().
 - `--arm` takes the names of the arm registry (graspdiagram.station.arms.ARMS); `--set` a
   bench's set names (graspdiagram.bench.sets).
+- `--ray [ADDRESS]` and `--workers N` (add_scaleout_options, scaleout_from): the command's jobs
+  as Ray tasks, on a local Ray (no ADDRESS) or a running cluster; without `--ray` everything
+  runs in-process and Ray is never imported. Finished rows are kept beside the JSON report
+  (`<report>.partial/`) until it is written, so rerunning an interrupted command resumes it.
 - `check_range` and `parse_point` turn a bad value into a GraspDiagramError with a fix, so a
   handler refuses it before any work starts.
 """
@@ -20,6 +24,7 @@ from pathlib import Path
 from graspdiagram.atomic import json_text, write_json
 from graspdiagram.bench.sets import BenchSet
 from graspdiagram.errors import GraspDiagramError
+from graspdiagram.scaleout import LOCAL, ScaleOut
 from graspdiagram.station.arms import ARMS
 
 JSON_STDOUT = "-"
@@ -128,3 +133,32 @@ def parse_point(text: str) -> tuple[float, float]:
         raise GraspDiagramError(f"the point {text!r} lies outside the image",
                                 "give --point X,Y with both pixel coordinates 0 or more")
     return x, y
+
+
+SCALEOUT_OPTIONS = ("ray", "workers")
+
+
+def add_scaleout_options(parser: argparse.ArgumentParser, what: str = "job", note: str = "") -> None:
+    """`--ray [ADDRESS]` and `--workers N`: each `what` one Ray task; `note` adds what a cluster
+    must share (paths)."""
+    parser.add_argument("--ray", nargs="?", const=LOCAL, default=None, metavar="ADDRESS",
+                        help=f"run each {what} as a Ray task: alone, on a Ray started here; with ADDRESS "
+                             "(e.g. HEAD:6379, or auto), on that running cluster (needs the ray extra)"
+                             + (f"; {note}" if note else ""))
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="with --ray: at most N tasks at once (default: the local cores, or the cluster's CPUs)")
+
+
+def scaleout_from(args: argparse.Namespace, out: Output | None = None, ignore: tuple[str, ...] = ()) -> ScaleOut:
+    """The ScaleOut of a command's `--ray`/`--workers`; with `out` (a JSON file) finished rows
+    are kept beside it, tied to the command's other options (all but `ignore`, which cannot
+    change a row)."""
+    if args.workers is not None:
+        if args.ray is None:
+            raise GraspDiagramError("--workers needs --ray", f"add --ray, e.g. --ray --workers {args.workers}")
+        check_range("workers", args.workers, 1)
+    partial = out.beside(".partial") if out is not None else None
+    skip = {"func", "json", *SCALEOUT_OPTIONS, *ignore}
+    identity = {k: (str(v) if isinstance(v, Path) else v) for k, v in sorted(vars(args).items())
+                if k not in skip}
+    return ScaleOut(ray=args.ray, workers=args.workers, partial=partial, identity=identity)

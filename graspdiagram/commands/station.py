@@ -11,8 +11,10 @@ from graspdiagram.commands.options import (
     add_arm_option,
     add_json_option,
     add_scenario_option,
+    add_scaleout_options,
     add_set_option,
     check_range,
+    scaleout_from,
 )
 from graspdiagram.paths import REPO_DIR
 
@@ -36,6 +38,7 @@ def register(sub, bench_sub) -> None:
     bench.add_argument("--grasp-trials", type=int, default=20, help="random picks per arm (0: skip)")
     bench.add_argument("--seed", type=int, default=0, help="first trial seed, counted from the set's first")
     bench.add_argument("--objects", nargs="+", help="objects to pick in turn (default: the set's; makes the set external)")
+    add_scaleout_options(bench, "grasp trial")
     bench.set_defaults(func=run_bench)
 
 
@@ -114,18 +117,25 @@ def run_bench(args) -> int:
     check_range("grasp-trials", args.grasp_trials, 0)
     from graspdiagram.bench.sets import choose_set
     from graspdiagram.bench.station import GRASP_SETS, bench_station
+    from graspdiagram.scaleout import open_pool
     from graspdiagram.scenario import scenario_from
 
     chosen = choose_set(GRASP_SETS, args.set, args.seed, args.grasp_trials, args.objects)
     out = Output(args.json)
+    scaleout = scaleout_from(args, out, ignore=("runs", "seconds"))  # RTF options never change a grasp row
     out.say(chosen.set.announce())
     base = scenario_from(args.scenario)
-    result = bench_station(base, args.arms, chosen, args.runs, args.seconds, args.grasp_trials)
-    for arm in args.arms:
+    with open_pool(scaleout) as pool:
+        result = bench_station(base, args.arms, chosen, args.runs, args.seconds, args.grasp_trials, pool)
+        _say_station(out, args.arms, result)
+        out.write(result)
+    return 0
+
+
+def _say_station(out: Output, arms: list[str], result: dict) -> None:
+    for arm in arms:
         r = result[arm]
         line = f"{arm}: RTF camera {r['real_time_factor_camera']:.2f}, no camera {r['real_time_factor_no_camera']:.2f}"
         if "grasp_successes" in r:
             line += f", grasps {r['grasp_successes']}/{r['grasp_trials']}"
         out.say(line)
-    out.write(result)
-    return 0

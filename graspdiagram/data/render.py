@@ -9,7 +9,9 @@ image; the background is composited afterwards from the mask, so backgrounds cos
 vary and the mask stays exact.
 
 The models come from model_files.discover_models (or a generator); each batch loads them from
-a loadable copy of their folders (model_mirror.py).
+a loadable copy of their folders (model_mirror.py) and is one job (graspdiagram.scaleout:
+in-process or a Ray task); a view's random stream depends only on the seed, the class name and
+the image index, never on the worker.
 """
 
 from __future__ import annotations
@@ -48,13 +50,13 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import SpatialInertia, UnitInertia
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
-from tqdm import tqdm
 
 from graspdiagram.atomic import write_json
 from graspdiagram.data.fss import complete_class_dir, write_fss_class
 from graspdiagram.data.model_files import ModelSource
 from graspdiagram.data.model_mirror import mirror_models
 from graspdiagram.errors import ModelFileError
+from graspdiagram.scaleout import Job, Pool, in_process
 
 
 @dataclass
@@ -332,8 +334,11 @@ def view_rng(seed: int, name: str, image_index: int) -> np.random.Generator:
 
 def render_models(models: list[ModelSource], models_root: Path, out_root: Path,
                   config: RenderConfig, progress: bool = True,
-                  manifest_extra: dict | None = None) -> RenderReport:
-    """Renders each model into out_root/<name>/{1..N}.jpg + .png; keeps complete folders."""
+                  manifest_extra: dict | None = None, pool: Pool | None = None) -> RenderReport:
+    """Renders each model into out_root/<name>/{1..N}.jpg + .png; keeps complete folders.
+    Each batch of `config.models_per_scene` models is one of `pool`'s jobs (default:
+    in-process); workers write their classes into out_root (a shared folder on a cluster)."""
+    pool = pool or in_process()
     t0 = time.time()
     out_root = Path(out_root)
     out_root.mkdir(parents=True, exist_ok=True)
@@ -344,25 +349,13 @@ def render_models(models: list[ModelSource], models_root: Path, out_root: Path,
             report.reused.append(m.name)
         else:
             todo.append(m)
-    with tempfile.TemporaryDirectory(prefix="graspdiagram-render-") as tmp:
-        mirrored = mirror_models(models_root, todo, Path(tmp) / "models") if todo else []
-        bar = tqdm(total=len(mirrored) * config.images_per_model, disable=not progress,
-                   desc="render", unit="img")
-        for start in range(0, len(mirrored), config.models_per_scene):
-            chunk = mirrored[start:start + config.models_per_scene]
-            done = 0
-            for scene, members in _buildable_batches(chunk, config, Path(tmp) / "models", report):
-                for i, m in enumerate(members):
-                    done += 1
-                    bar.update(config.images_per_model)
-                    images = _render_one(scene, i, m.name, config)
-                    if images is None:
-                        report.skipped[m.name] = "the object never showed a big enough mask"
-                    else:
-                        write_fss_class(out_root / m.name, images, config.jpeg_quality)
-                        report.rendered.append(m.name)
-            bar.update((len(chunk) - done) * config.images_per_model)  # models that failed to load
-        bar.close()
+    step = config.models_per_scene
+    batches = [todo[start:start + step] for start in range(0, len(todo), step)]
+    jobs = [Job(f"batch-{b:05d}", (batch,), size=len(batch) * config.images_per_model) for b, batch in enumerate(batches)]
+    for rendered, skipped in pool.map(render_batch, jobs, shared=(Path(models_root), out_root, config),
+                                      desc="render", unit="img", progress=progress):
+        report.rendered += rendered
+        report.skipped.update(skipped)
     report.seconds = time.time() - t0
     manifest = {
         "render_config": asdict(config),
@@ -370,10 +363,29 @@ def render_models(models: list[ModelSource], models_root: Path, out_root: Path,
         "classes": sorted(report.rendered + report.reused),
         "skipped": report.skipped,
         "seconds": round(report.seconds, 1),
+        **pool.describe(),
         **(manifest_extra or {}),
     }
     write_json(out_root / "render_manifest.json", manifest, indent=1)
     return report
+
+
+def render_batch(shared: tuple[Path, Path, RenderConfig], members: list[ModelSource]) -> tuple[list[str], dict]:
+    """A job: renders `members` (one scene) into out_root from a loadable copy of their folders;
+    (the classes written, {class: why skipped})."""
+    models_root, out_root, config = shared
+    report = RenderReport()
+    with tempfile.TemporaryDirectory(prefix="graspdiagram-render-") as tmp:
+        mirrored = mirror_models(models_root, members, Path(tmp) / "models")
+        for scene, batch in _buildable_batches(mirrored, config, Path(tmp) / "models", report):
+            for i, m in enumerate(batch):
+                images = _render_one(scene, i, m.name, config)
+                if images is None:
+                    report.skipped[m.name] = "the object never showed a big enough mask"
+                else:
+                    write_fss_class(out_root / m.name, images, config.jpeg_quality)
+                    report.rendered.append(m.name)
+    return report.rendered, report.skipped
 
 
 def _buildable_batches(chunk, config, package_root, report):

@@ -6,7 +6,7 @@ For speed on a CPU the frozen trunk runs once per image VIEW, not once per train
 every training image gets `views_per_image` views (view 0 clean, the others augmented), the
 trunk's outputs are cached (float16) and shared by the k nets, and each net's training steps
 only run its tail and head. Pairs are drawn fresh every epoch (half same-class, half not)
-from random views.
+from random views. Each net is one job (graspdiagram.scaleout), in-process or a Ray task.
 """
 
 from __future__ import annotations
@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from safetensors.torch import load as load_safetensors
+from safetensors.torch import save as save_safetensors
 from tqdm import tqdm
 
 from graspdiagram.data.fss import FssClass, load_pair, scan_fss, split_classes
@@ -31,6 +33,7 @@ from graspdiagram.learning.cpcvv.curves import plot_curves
 from graspdiagram.learning.cpcvv.siamese import SiameseNet
 from graspdiagram.learning.cpcvv.slots import SlotPartition, partition_classes
 from graspdiagram.learning.cpcvv.weights import save_ensemble
+from graspdiagram.scaleout import IN_PROCESS, Job, Pool, Resources, in_process
 
 
 @dataclass
@@ -320,11 +323,22 @@ def validate(net, cache: ViewCache, class_idx: np.ndarray, pairs, ways: int, rng
     return loss, acc, oneshot_acc
 
 
+def train_net(shared: tuple, i: int) -> tuple[bytes, dict]:
+    """A job: net i trained on the shared view cache; (its weights as safetensors bytes, its
+    summary). On a Ray worker holding a GPU, `--device auto` trains it there."""
+    part, cache, backbone, cfg, progress = shared
+    net, summary = train_one_net(i, part, cache, backbone, cfg, _device(cfg.device), progress)
+    return save_safetensors({k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}), summary
+
+
 def train_cpcvv(data_root: Path, out_dir: Path, cfg: TrainConfig, command: str = "",
-                progress: bool = True) -> dict:
+                progress: bool = True, pool: Pool | None = None) -> dict:
     """The whole CP-CVV training: split, slots, view cache, k nets; writes the weights, the
     curves and the card (card.py) to out_dir and returns the card. Testing the saved nets on
-    the held-out classes is the bench's (bench/cpcvv.py), which the train command runs next."""
+    the held-out classes is the bench's (bench/cpcvv.py), which the train command runs next.
+    Each net is one of `pool`'s jobs (default: in-process; on Ray one CPU, and one GPU where
+    the cluster has any), all reading the one view cache built here."""
+    pool = pool or in_process()
     t0 = time.time()
     torch.set_num_threads(cfg.threads)
     device = _device(cfg.device)
@@ -342,11 +356,17 @@ def train_cpcvv(data_root: Path, out_dir: Path, cfg: TrainConfig, command: str =
     cache = build_view_cache(train_classes, backbone.trunk, cfg, cfg.views_per_image, device,
                              desc="trunk views", progress=progress)
     t_cache = time.time() - t0
+    backbone.trunk.cpu()  # done with it: the jobs need only its tails (and it may travel to workers)
+    shared = (part, cache, backbone, cfg, progress and pool.kind == IN_PROCESS)
+    trained = pool.map(train_net, [Job(f"net-{i:03d}", (i,)) for i in range(cfg.k)], shared=shared,
+                       resources=Resources(cpus=1, gpu=True), desc="nets", progress=progress)
     nets, summaries = [], []
-    for i in range(cfg.k):
-        net, summary = train_one_net(i, part, cache, backbone, cfg, device, progress)
+    for i, (weights, summary) in enumerate(trained):
+        net = SiameseNet(backbone.make_tail(), backbone.feature_dim, cfg.dropout)
+        net.load_state_dict(load_safetensors(weights))
+        net.eval()
         plot_curves(summary, out_dir / "curves" / f"net{i + 1}.png")
-        nets.append(net.cpu())
+        nets.append(net)
         summaries.append(summary)
     t_train = time.time() - t0 - t_cache
     del cache
