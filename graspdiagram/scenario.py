@@ -120,6 +120,53 @@ def default_visualization() -> VisualizationConfig:
 
 
 @dataclass
+class HardwareChannels:
+    """LCM channel names of the hardware station; "" takes the arm's default (Panda: the
+    drake-franka-driver names PANDA_COMMAND / PANDA_STATUS / PANDA_HAND_COMMAND /
+    PANDA_HAND_STATUS; Gen3: KINOVA_GEN3_COMMAND / KINOVA_GEN3_STATUS / ROBOTIQ_2F85_COMMAND /
+    ROBOTIQ_2F85_STATUS). Camera NAME's lcmt_image_array arrives on camera_prefix + NAME."""
+
+    arm_command: str = ""
+    arm_status: str = ""
+    gripper_command: str = ""
+    gripper_status: str = ""
+    camera_prefix: str = "DRAKE_RGBD_CAMERA_IMAGES_"  # Drake's own camera channel names
+
+
+@dataclass
+class HardwareLimits:
+    """What the hardware station clamps its joint targets to, whatever the commands ask."""
+
+    joint_margin: float = 0.02  # rad kept inside each joint's position limits
+    joint_velocity_fraction: float = 0.8  # of each joint's velocity limit
+    workspace_x: list[float] = field(default_factory=lambda: [0.15, 0.85])  # box for G in W (m)
+    workspace_y: list[float] = field(default_factory=lambda: [-0.5, 0.5])
+    workspace_z: list[float] = field(default_factory=lambda: [0.0, 0.75])
+
+
+@dataclass
+class HardwareConfig:
+    """The hardware station (make_station(..., hardware=True)) and the hardware-simulating
+    peer (graspdiagram hwsim): the LCM bus, channels, freshness rules and limits.
+
+    Message stamps (utime) are wall-clock microseconds, as drake-franka-driver's; the arm's
+    status counts as stale when older than status_age_limit by this computer's clock (the
+    peers' clocks must agree to a few ms: one host, or chrony/PTP). Camera frames count by
+    their arrival.
+    """
+
+    lcm_url: str = ""  # "" = DrakeLcm's default, udpm://239.255.76.67:7667?ttl=0
+    channels: HardwareChannels = field(default_factory=HardwareChannels)
+    command_expiry: float = 0.1  # s: the driver's --expire_sec (hwsim drops older commands)
+    status_age_limit: float = 0.05  # s: older arm status -> hold and a fault
+    gripper_status_age_limit: float = 0.5  # s (the Franka Hand driver publishes at 10 Hz)
+    camera_age_limit: float = 0.5  # s since the last camera frame arrived
+    check_period: float = 0.005  # s between freshness checks
+    limits: HardwareLimits = field(default_factory=HardwareLimits)
+    camera_mount: Pose | None = None  # calibrated X_GC: wrist camera C in grasp frame G; None: the model's
+
+
+@dataclass
 class Scenario:
     arm: str = "panda"  # panda | gen3
     objects: list[ObjectPlacement] = field(default_factory=list)
@@ -131,6 +178,7 @@ class Scenario:
     visualization: VisualizationConfig = field(default_factory=default_visualization)
     control_period: float = 0.01  # s, differential IK and Cartesian command rate
     initial_q: list[float] = field(default_factory=list)  # arm joints; empty: the home pose
+    hardware: HardwareConfig = field(default_factory=HardwareConfig)  # hardware=True and hwsim
 
     @property
     def wrist_camera(self) -> CameraConfig | None:
@@ -310,6 +358,18 @@ def validate(scenario: Scenario, source: str = "scenario") -> None:
         if not 0 < camera.clipping_near < camera.clipping_far or not 0 < camera.z_near < camera.z_far:
             raise ScenarioError(f"{source}: cameras.{name}: clipping and depth ranges must be 0 < near < far",
                                 f"fix cameras.{name}.clipping_near/clipping_far and z_near/z_far")
+    hw = scenario.hardware
+    for name in ("command_expiry", "status_age_limit", "gripper_status_age_limit", "camera_age_limit", "check_period"):
+        if getattr(hw, name) <= 0:
+            raise ScenarioError(f"{source}: hardware.{name} must be positive", f"set hardware.{name} to a positive number of seconds")
+    for axis in ("workspace_x", "workspace_y", "workspace_z"):
+        lo_hi = getattr(hw.limits, axis)
+        if len(lo_hi) != 2 or lo_hi[0] >= lo_hi[1]:
+            raise ScenarioError(f"{source}: hardware.limits.{axis} must be [low, high]",
+                                f"write hardware.limits.{axis} as [low, high] in metres with low < high")
+    if not 0 < hw.limits.joint_velocity_fraction <= 1:
+        raise ScenarioError(f"{source}: hardware.limits.joint_velocity_fraction must be in (0, 1]",
+                            "set it to a fraction of the joints' velocity limits, e.g. 0.8")
     ws = scenario.placement.workspace
     for axis in ("x", "y", "yaw_deg"):
         lo_hi = getattr(ws, axis)

@@ -1,0 +1,59 @@
+"""`graspdiagram hwsim`: the hardware-simulating peer, paced to the wall clock."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from graspdiagram.commands.options import add_arm_option, add_json_option, check_range
+
+
+def register(sub, bench_sub) -> None:
+    hwsim = sub.add_parser("hwsim", help="simulate the arm, gripper and cameras behind their LCM driver messages")
+    hwsim.add_argument("--scenario", type=Path, metavar="FILE", required=True,
+                       help="scenario YAML (its hardware: section names the bus, channels and rules)")
+    add_arm_option(hwsim)
+    hwsim.add_argument("--lcm-url", default=None, help="LCM URL (default: the scenario's hardware.lcm_url)")
+    hwsim.add_argument("--duration", type=float, default=None, help="simulated seconds (default: until interrupted)")
+    add_json_option(hwsim, "the real-time report")
+    hwsim.set_defaults(func=run_hwsim)
+
+
+def run_hwsim(args) -> int:
+    import dataclasses
+
+    from pydrake.systems.analysis import Simulator
+
+    from graspdiagram.commands.options import Output
+    from graspdiagram.hwsim.pacing import run_paced
+    from graspdiagram.hwsim.peer import HwSim
+    from graspdiagram.scenario import load_scenario
+
+    if args.duration is not None:
+        check_range("duration", args.duration, 0, low_open=True)
+    out = Output(args.json)
+    scenario = load_scenario(args.scenario)
+    if args.arm:
+        scenario = dataclasses.replace(scenario, arm=args.arm)
+    if args.lcm_url is not None:
+        scenario = dataclasses.replace(scenario, hardware=dataclasses.replace(scenario.hardware, lcm_url=args.lcm_url))
+    peer = HwSim(scenario)
+    channels = peer.channels
+    out.say(f"hwsim {scenario.arm}: commands on {channels.arm_command}, {channels.gripper_command}; status on "
+            f"{channels.arm_status}, {channels.gripper_status}; cameras on "
+            f"{', '.join(channels.camera(n) for n in scenario.cameras) or 'none'}; bus {scenario.hardware.lcm_url or 'default udpm'}")
+    simulator = Simulator(peer)
+    simulator.Initialize()
+    report = None
+    try:
+        report = run_paced(simulator, args.duration if args.duration is not None else float("inf"),
+                           report=lambda line: print(line, file=sys.stderr))
+    except KeyboardInterrupt:
+        pass
+    t = simulator.get_context().get_time()
+    summary = {"arm": scenario.arm, "simulated_s": t,
+               "realtime_factor": report.realtime_factor if report else None,
+               "windows_behind": [list(w) for w in report.windows_behind] if report else []}
+    out.say(f"hwsim ran {t:.1f} s" + (f" at {report.realtime_factor:.2f}x real time" if report else ""))
+    out.write(summary)
+    return 0

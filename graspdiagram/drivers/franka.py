@@ -1,0 +1,178 @@
+"""PandaBackends over libfranka, one per Python binding: franky (franky-control), pylibfranka and
+panda-python. Each bundles its own libfranka build, so only one can be imported in a process;
+each is imported lazily here, when its backend is opened. Every backend turns libfranka's
+realtime check off (RealtimeConfig ignore): off a PREEMPT_RT kernel libfranka otherwise refuses
+to start; on one, the 1 kHz loop may still miss cycles under load (watch the success rate in
+PANDA_STATUS).
+
+- franky: the target goes to franky's asynchronous JointMotion (Ruckig replans each change).
+- pylibfranka: the bridge's loop is libfranka's 1 kHz loop (readOnce/writeOnce), the target
+  stepped through RateLimiter.
+- panda-python: panda_py's JointPosition controller tracks the target in its own thread.
+The Franka Hand: move to open, grasp (with the force) to close, through GripperWorker.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from typing import Callable
+
+import numpy as np
+
+from graspdiagram.drivers.backends import ArmMeasurement, GripperMeasurement
+from graspdiagram.drivers.gripper import GripperWorker
+from graspdiagram.drivers.rate_limit import PANDA_A_MAX, PANDA_V_MAX, RateLimiter
+from graspdiagram.errors import DriverError
+
+# backend name -> (module, pip package)
+FRANKA_BACKENDS = {"franky": ("franky", "franky-control"), "pylibfranka": ("pylibfranka", "pylibfranka"),
+                   "panda-python": ("panda_py", "panda-python")}
+HAND_SPEED = 0.1  # m/s
+HAND_FORCE_MAX = 70.0  # N, the Franka Hand's continuous force
+GRASP_EPSILON = 0.08  # m: a grasp counts wherever the fingers stop (the station checks the width)
+VELOCITY_FRACTION, ACCELERATION_FRACTION = 0.5, 0.3  # of Franka's limits, for RateLimiter
+
+
+def import_backend(backend: str):
+    module, package = FRANKA_BACKENDS[backend]
+    try:
+        return importlib.import_module(module)
+    except ImportError as err:
+        others = ", ".join(p for m, p in FRANKA_BACKENDS.values() if p != package)
+        raise DriverError(
+            f"the {backend} backend needs the Python package {package}, which is not importable here ({err})",
+            f"pip install {package} on the robot computer (franky-control and pylibfranka bundle libfranka 0.21 "
+            f"for the FR3, panda-python libfranka 0.9 for the older Panda); install only one of {package}, "
+            f"{others}: each bundles its own libfranka and they cannot share one process") from err
+
+
+def franka_measurement(state) -> ArmMeasurement:
+    """libfranka's RobotState (any of the bindings) -> ArmMeasurement."""
+    return ArmMeasurement(q=np.array(state.q, float), v=np.array(state.dq, float), tau=np.array(state.tau_J, float),
+                          tau_external=np.array(state.tau_ext_hat_filtered, float), robot_mode=int(state.robot_mode),
+                          success_rate=float(state.control_command_success_rate))
+
+
+def franka_hand(gripper, read_state: Callable[[], object]) -> GripperWorker:
+    """A GripperWorker over a libfranka Gripper (move / grasp block until the fingers stop)."""
+    last = {"width": None, "time": 0.0, "force": 0.0}
+
+    def run(width: float, force: float) -> None:
+        current = last["width"] if last["width"] is not None else width
+        if force > 0 and width < current - 0.002:
+            last["force"] = min(force, HAND_FORCE_MAX)
+            gripper.grasp(width, HAND_SPEED, last["force"], GRASP_EPSILON, GRASP_EPSILON)
+        else:
+            last["force"] = 0.0
+            gripper.move(width, HAND_SPEED)
+
+    def read() -> GripperMeasurement:
+        state = read_state()  # blocks until the hand's next state
+        now = time.monotonic()
+        speed = 0.0 if last["width"] is None else (state.width - last["width"]) / max(now - last["time"], 1e-3)
+        last["width"], last["time"] = state.width, now
+        return GripperMeasurement(state.width, speed, last["force"] if state.is_grasped else 0.0)
+
+    return GripperWorker(run, read, GripperMeasurement(width=float(read_state().width)))
+
+
+class FrankyBackend:
+    rate_hz = 1000.0
+
+    def __init__(self, robot_ip: str, dynamics_factor: float = 0.2):
+        franky = import_backend("franky")
+        self._franky = franky
+        self._robot = franky.Robot(robot_ip, realtime_config=franky.RealtimeConfig.Ignore)
+        self._robot.recover_from_errors()
+        self._robot.relative_dynamics_factor = dynamics_factor
+        gripper = franky.Gripper(robot_ip)
+        self._hand = franka_hand(gripper, lambda: gripper.state)
+        self._sent: np.ndarray | None = None
+
+    def read(self) -> ArmMeasurement:
+        return franka_measurement(self._robot.state)
+
+    def command_positions(self, q: np.ndarray) -> None:
+        if self._sent is None or not np.array_equal(q, self._sent):
+            self._robot.move(self._franky.JointMotion([float(x) for x in q]), asynchronous=True)
+            self._sent = np.array(q, float)
+
+    def command_gripper(self, width: float, force: float) -> None:
+        self._hand.command_gripper(width, force)
+
+    def read_gripper(self) -> GripperMeasurement:
+        return self._hand.read_gripper()
+
+    def close(self) -> None:
+        self._hand.close()
+        self._robot.stop()
+
+
+class PylibfrankaBackend:
+    rate_hz = 1000.0  # read() blocks until the robot's next 1 ms cycle
+
+    def __init__(self, robot_ip: str):
+        lib = import_backend("pylibfranka")
+        self._lib = lib
+        self._robot = lib.Robot(robot_ip, lib.RealtimeConfig.kIgnore)
+        q0 = np.array(self._robot.read_once().q, float)
+        self._limiter = RateLimiter(q0, VELOCITY_FRACTION * PANDA_V_MAX, ACCELERATION_FRACTION * PANDA_A_MAX)
+        self._control = self._robot.start_joint_position_control(lib.ControllerMode.kJointImpedance)
+        gripper = lib.Gripper(robot_ip)
+        self._hand = franka_hand(gripper, gripper.read_once)
+
+    def read(self) -> ArmMeasurement:
+        state, _ = self._control.readOnce()
+        return franka_measurement(state)
+
+    def command_positions(self, q: np.ndarray) -> None:
+        self._control.writeOnce(self._lib.JointPositions([float(x) for x in self._limiter.step(q)]))
+
+    def command_gripper(self, width: float, force: float) -> None:
+        self._hand.command_gripper(width, force)
+
+    def read_gripper(self) -> GripperMeasurement:
+        return self._hand.read_gripper()
+
+    def close(self) -> None:
+        self._hand.close()
+        self._robot.stop()
+
+
+class PandaPythonBackend:
+    rate_hz = 1000.0
+
+    def __init__(self, robot_ip: str):
+        panda_py = import_backend("panda-python")
+        controllers = importlib.import_module("panda_py.controllers")
+        libfranka = importlib.import_module("panda_py.libfranka")
+        self._panda = panda_py.Panda(robot_ip, realtime_config=libfranka.RealtimeConfig.kIgnore)
+        self._controller = controllers.JointPosition()
+        self._panda.start_controller(self._controller)
+        gripper = libfranka.Gripper(robot_ip)
+        self._hand = franka_hand(gripper, gripper.read_once)
+
+    def read(self) -> ArmMeasurement:
+        return franka_measurement(self._panda.get_state())
+
+    def command_positions(self, q: np.ndarray) -> None:
+        self._controller.set_control(np.asarray(q, float), np.zeros(7))
+
+    def command_gripper(self, width: float, force: float) -> None:
+        self._hand.command_gripper(width, force)
+
+    def read_gripper(self) -> GripperMeasurement:
+        return self._hand.read_gripper()
+
+    def close(self) -> None:
+        self._hand.close()
+        self._panda.stop_controller()
+
+
+PANDA_BACKENDS = {"franky": FrankyBackend, "pylibfranka": PylibfrankaBackend, "panda-python": PandaPythonBackend}
+
+
+def open_panda_backend(backend: str, robot_ip: str):
+    """Connects to the arm at robot_ip through the named binding (DriverError if not installed)."""
+    return PANDA_BACKENDS[backend](robot_ip)

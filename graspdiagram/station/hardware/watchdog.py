@@ -1,0 +1,144 @@
+"""The hardware station's watchdog: stale or wrong driver data -> a latched hold and a fault.
+
+FaultMonitor checks every `check_period`, by the wall clock:
+  - each status stream (arm, gripper) is older than its limit by its wall-clock utime
+    (drake-franka-driver and the Franka Hand driver stamp system_clock microseconds);
+  - each camera stream has delivered no new frame within its limit (frames count on arrival:
+    a camera's own stamps need not share this clock);
+  - the arm reports another control mode than the station commands, or a robot mode that
+    ends motion (reflex, user stop, automatic error recovery).
+Any of these latches a fault: `holding` turns true at once, `fault` names what happened and the
+log gets an error. The fault clears only on a rising edge of `fault_reset` while every check
+passes. Before a stream's first message the monitor holds without latching (`fault` says what
+it waits for) and starts by itself when everything has arrived.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Callable
+
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from graspdiagram.station import ports
+
+log = logging.getLogger("graspdiagram.hardware")
+
+# lcmt_panda_status robot modes that end motion (drake-franka-driver's copies of franka::RobotMode)
+STOPPED_ROBOT_MODES = {4: "reflex", 5: "user stopped", 6: "automatic error recovery"}
+
+
+@dataclass(frozen=True)
+class StatusStream:
+    """A status channel whose messages carry a wall-clock utime."""
+
+    name: str  # input port name
+    channel: str
+    model: object  # an empty message of its type
+    age_limit: float
+    control_mode: int | None = None  # lcmt_panda_status.control_mode expected (0 in a message: unknown)
+
+
+@dataclass(frozen=True)
+class FrameStream:
+    """A channel of frames counted on arrival (cameras)."""
+
+    name: str
+    channel: str
+    model: object
+    age_limit: float
+
+
+@dataclass(frozen=True)
+class MonitorState:
+    started: float | None = None  # wall time of the first check
+    fault: str = ""  # latched
+    fault_time: float | None = None  # simulation time at which it latched
+    waiting: str = ""
+    reset_input: float = 0.0
+    frames: dict = field(default_factory=dict)  # stream name -> (last stamp, wall time it arrived)
+
+
+def _frame_stamp(message) -> tuple:
+    header = getattr(message, "header", None)
+    return (header.seq, header.utime) if header is not None else (message.utime,)
+
+
+class FaultMonitor(LeafSystem):
+    """Inputs: one abstract port per stream (Python LCM messages), fault_reset (1).
+    Outputs: fault (str, "" when all is well), holding (bool), fault_time (float|None)."""
+
+    def __init__(self, statuses: list[StatusStream], frames: list[FrameStream], period: float,
+                 clock: Callable[[], float]):
+        super().__init__()
+        self._statuses, self._frames, self._clock = statuses, frames, clock
+        self._inputs = {s.name: self.DeclareAbstractInputPort(s.name, AbstractValue.Make(s.model))
+                        for s in (*statuses, *frames)}
+        self._reset = self.DeclareVectorInputPort(ports.FAULT_RESET, 1)
+        self._state = self.DeclareAbstractState(AbstractValue.Make(MonitorState()))
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._update)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+        self.DeclareAbstractOutputPort(ports.FAULT, lambda: AbstractValue.Make(""), self._calc_fault,
+                                       prerequisites_of_calc={self.all_state_ticket()})
+        self.DeclareAbstractOutputPort("holding", lambda: AbstractValue.Make(True), self._calc_holding,
+                                       prerequisites_of_calc={self.all_state_ticket()})
+
+    def monitor_state(self, context) -> MonitorState:
+        return context.get_abstract_state(int(self._state)).get_value()
+
+    def _problems(self, context, now: float, state: MonitorState) -> tuple[list[str], list[str], dict]:
+        problems, waiting, frames = [], [], dict(state.frames)
+        for stream in self._statuses:
+            message = self._inputs[stream.name].Eval(context)
+            if message.utime == 0:
+                waiting.append(f"no {stream.name} on {stream.channel} yet")
+                continue
+            age = now - message.utime * 1e-6
+            if age > stream.age_limit:
+                problems.append(f"{stream.name} on {stream.channel} is {age:.3f} s old (limit {stream.age_limit:.3f} s)")
+            mode = getattr(message, "control_mode", 0)
+            if stream.control_mode is not None and mode not in (0, stream.control_mode):
+                problems.append(f"mode mismatch: {stream.channel} reports control mode {mode}, "
+                                f"the station commands mode {stream.control_mode}")
+            robot_mode = STOPPED_ROBOT_MODES.get(getattr(message, "robot_mode", 0))
+            if stream.control_mode is not None and robot_mode:
+                problems.append(f"{stream.channel} reports robot mode '{robot_mode}'")
+        for stream in self._frames:
+            stamp = _frame_stamp(self._inputs[stream.name].Eval(context))
+            last = frames.get(stream.name)
+            if stamp[-1] != 0 and (last is None or last[0] != stamp):
+                frames[stream.name] = last = (stamp, now)
+            if last is None:
+                waiting.append(f"no frames on {stream.channel} yet")
+            elif now - last[1] > stream.age_limit:
+                problems.append(f"no frame on {stream.channel} for {now - last[1]:.3f} s (limit {stream.age_limit:.3f} s)")
+        return problems, waiting, frames
+
+    def _update(self, context, state):
+        old = self.monitor_state(context)
+        now = self._clock()
+        started = old.started if old.started is not None else now
+        problems, waiting, frames = self._problems(context, now, old)
+        reset_value = float(self._reset.Eval(context)[0]) if self._reset.HasValue(context) else 0.0
+        reset_edge = reset_value > 0.5 >= old.reset_input
+        fault, fault_time = old.fault, old.fault_time
+        if fault and reset_edge and not problems and not waiting:
+            log.info("hardware fault cleared by fault_reset: %s", fault)
+            fault, fault_time = "", None
+        elif not fault and problems:
+            fault, fault_time = "; ".join(problems), context.get_time()
+            log.error("hardware fault, holding the arm: %s", fault)
+        new = MonitorState(started=started, fault=fault, fault_time=fault_time,
+                           waiting="waiting: " + "; ".join(waiting) if waiting else "",
+                           reset_input=reset_value, frames=frames)
+        state.get_mutable_abstract_state(int(self._state)).set_value(new)
+
+    def _calc_fault(self, context, output):
+        state = self.monitor_state(context)
+        output.set_value(state.fault or state.waiting)
+
+    def _calc_holding(self, context, output):
+        state = self.monitor_state(context)
+        output.set_value(bool(state.fault or state.waiting) or state.started is None)
