@@ -22,6 +22,10 @@ COMMAND_MODULES = [
     "graspdiagram.commands.objects",  # objects list|show|forget|rename|export|import
     "graspdiagram.commands.cpcvv",  # data synth|render, train cpcvv, bench cpcvv
     "graspdiagram.commands.registration",  # hands, segment, learn, bench registration
+    "graspdiagram.commands.imitation",  # bench imitation
+    "graspdiagram.commands.diagrams",  # diagrams (DOT/SVG drawn from the code)
+    "graspdiagram.commands.hwsim",  # hwsim (the hardware-simulating peer)
+    "graspdiagram.commands.driver",  # driver panda|gen3|realsense (bridges on the robot computer)
 ]
 
 

@@ -73,3 +73,18 @@ def test_a_record_without_its_registration_pose_is_refused():
     obj = learned_hammer(X_WO, camera_above((0.45, 0.0), 0.6), top_grasp(-0.03, 0.018), extra=False)
     plan = _find(obj, X_WO, camera_above((0.45, 0.0), 0.6))
     assert not plan.ok and "teach the object again" in plan.reason
+
+
+def test_the_fingers_open_only_as_wide_as_the_object_is_across_plus_a_clearance():
+    # The hammer's handle is 0.024 m across where it is grasped; its head, 0.08 m across, lies
+    # beyond the fingers' reach along +X_G and does not count.
+    X_WO = object_pose(0.45, 0.0, 0.3)
+    X_OtrueG = top_grasp(-0.03, 0.018)
+    wide = learned_hammer(X_WO, camera_above((0.45, 0.0), 0.6), X_OtrueG, width=0.12)
+    plan = _find(wide, object_pose(0.5, 0.05, 1.0), camera_above((0.5, 0.05), 0.7))
+    clearance = GraspTransferConfig().approach_clearance
+    assert plan.details["width_across_m"] == pytest.approx(0.024, abs=0.004)
+    assert plan.approach_width == pytest.approx(plan.details["width_across_m"] + 2 * clearance)
+    narrow = learned_hammer(X_WO, camera_above((0.45, 0.0), 0.6), X_OtrueG, width=0.04)
+    plan = _find(narrow, object_pose(0.5, 0.05, 1.0), camera_above((0.5, 0.05), 0.7))
+    assert plan.approach_width == pytest.approx(0.04)  # never wider than the taught grasp

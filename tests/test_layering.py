@@ -21,12 +21,13 @@ PACKAGE = Path(__file__).resolve().parent.parent / "graspdiagram"
 # single_demo (it benchmarks it), so each gets its own rank.
 LAYERS = [
     {"graspdiagram", "errors", "atomic", "paths", "values", "geometry"},  # graspdiagram: __init__.py
+    {"scaleout"},  # jobs in-process or on Ray: every layer above may map its jobs
     {"scenario", "store", "data", "language"},
     {"learning"},
     {"station", "perception"},
-    {"registration", "control", "simulated"},
+    {"registration", "control", "simulated", "hwsim", "drivers"},
     {"single_demo", "imitation"},
-    {"bench"},
+    {"bench", "drawing"},
     {"commands", "cli"},
 ]
 RANK = {unit: rank for rank, units in enumerate(LAYERS) for unit in units}

@@ -18,9 +18,10 @@ from graspdiagram.station.simulator import make_simulator
 
 HOME = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.45, 0.0, 0.30])  # the arms' home
 OBJECT_WIDTH = 0.04  # what the fingers stop at when something is between them
+PLAN_WIDTH = 0.08  # a taught plan's width: the pinch's fingertip distance and a margin
 
 
-def _plan(X_WG: RigidTransform, width: float = 0.045) -> GraspPlan:
+def _plan(X_WG: RigidTransform, width: float = PLAN_WIDTH) -> GraspPlan:
     back = RigidTransform([0.0, 0.0, -0.10])
     return GraspPlan(True, X_WG=X_WG.GetAsMatrix4(), X_WPregrasp=X_WG.multiply(back).GetAsMatrix4(), width=width)
 
@@ -147,7 +148,7 @@ def test_grasp_goes_pregrasp_grasp_close_lift_hold_and_reports_held():
     _grasp_until(rig, "descend")
     _grasp_until(rig, "close")
     assert _same(rig.pose_command(), X_WG, 1e-6)
-    assert rig.gripper_command()[0] == pytest.approx(0.045 - MotionConfig().squeeze)
+    assert rig.gripper_command()[0] == pytest.approx(PLAN_WIDTH - MotionConfig().squeeze)
     assert rig.gripper_command()[1] == pytest.approx(MotionConfig().force)
     rig.gripper = [OBJECT_WIDTH, 0.0, 30.0]  # the fingers stop on the object
     _grasp_until(rig, "lift")
@@ -164,7 +165,7 @@ def test_grasp_closing_on_nothing_fails_with_the_reason():
     rig = Rig()
     rig.send(Motion.GRASP, plan=_plan(X_WG))
     _grasp_until(rig, "close")
-    rig.gripper = [0.045 - MotionConfig().squeeze, 0.0, 0.0]  # closed all the way it was told
+    rig.gripper = [PLAN_WIDTH - MotionConfig().squeeze, 0.0, 0.0]  # closed all the way it was told
     rig.run(2.0)
     status = rig.status()
     assert status.done and not status.ok and "closed on nothing" in status.reason
@@ -178,7 +179,7 @@ def test_an_object_dropped_while_holding_fails():
     _grasp_until(rig, "close")
     rig.gripper = [OBJECT_WIDTH, 0.0, 30.0]
     _grasp_until(rig, "hold")
-    rig.gripper = [0.045 - MotionConfig().squeeze, 0.0, 0.0]  # the fingers met
+    rig.gripper = [PLAN_WIDTH - MotionConfig().squeeze, 0.0, 0.0]  # the fingers met
     rig.run(0.1)
     assert rig.status().done and not rig.status().ok and "slipped" in rig.status().reason
 
@@ -296,3 +297,55 @@ def test_views_follow_the_scenario_workspace():
     assert motion.config.observe_xy == pytest.approx((0.40, 0.10))
     assert np.allclose(sorted(motion.config.scan_xy), [(0.35, 0.05), (0.35, 0.15), (0.45, 0.05), (0.45, 0.15)])
     assert MotionConfig.over(Workspace()) == MotionConfig()  # the defaults suit the default scenario
+
+
+def test_release_after_a_lift_lowers_opens_and_rises():
+    X_WG = RigidTransform(HOME.rotation(), [0.5, 0.0, 0.03])
+    rig = Rig()
+    rig.send(Motion.GRASP, plan=_plan(X_WG))
+    _grasp_until(rig, "close")
+    rig.gripper = [OBJECT_WIDTH, 0.0, 30.0]
+    _grasp_until(rig, "hold")
+    rig.run(MotionConfig().hold_s + 0.1)
+    assert rig.status().done and rig.status().ok
+    held_at = rig.pose_command().translation().copy()
+    cmd = rig.send(Motion.RELEASE)
+    rig.run(0.04)
+    assert rig.status().phase == "lower" and not rig.status().done
+    assert np.allclose(rig.pose_command().translation(), held_at - [0, 0, MotionConfig().lift])  # back down
+    _grasp_until(rig, "open")
+    assert rig.gripper_command()[0] == pytest.approx(0.085)  # let go
+    _grasp_until(rig, "rise")
+    rig.run(1.0)
+    status = rig.status()
+    assert (status.sequence, status.done, status.ok) == (cmd.sequence, True, True)
+    assert np.allclose(rig.pose_command().translation(), held_at)
+
+
+def test_release_without_a_lift_opens_where_it_is():
+    rig = Rig()
+    rig.send(Motion.OBSERVE)
+    rig.run(1.0)
+    at = rig.pose_command().translation().copy()
+    rig.send(Motion.RELEASE)
+    rig.run(0.04)
+    assert np.allclose(rig.pose_command().translation(), at)  # no lowering after a view
+    rig.run(2.0)
+    assert rig.status().done and rig.status().ok
+    assert np.allclose(rig.pose_command().translation(), at + [0, 0, MotionConfig().lift])
+
+
+def test_release_opens_where_lowering_stops_short():
+    X_WG = RigidTransform(HOME.rotation(), [0.5, 0.0, 0.03])
+    rig = Rig()
+    rig.send(Motion.GRASP, plan=_plan(X_WG))
+    _grasp_until(rig, "close")
+    rig.gripper = [OBJECT_WIDTH, 0.0, 30.0]
+    _grasp_until(rig, "hold")
+    rig.run(MotionConfig().hold_s + 0.1)
+    rig.send(Motion.RELEASE)
+    rig.run(MotionConfig().lower_s - 0.2, ideal_arm=False)  # the held object rests on something
+    assert rig.status().phase == "lower"
+    rig.run(0.4, ideal_arm=False)
+    assert rig.status().phase == "open" and not rig.status().done
+    assert rig.gripper_command()[0] == pytest.approx(0.085)

@@ -178,6 +178,40 @@ def test_segmenter_system_holds_segments_in_state(touching, segmenter):
     assert len(system.GetOutputPort("segments").Eval(context)) == 1
 
 
+def test_segmenter_system_segments_once_per_enable_and_holds_nothing_while_disabled(touching):
+    from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
+
+    from graspdiagram.perception.segmentation.system import SegmenterSystem
+
+    class Counting:
+        calls = 0
+
+        def segment(self, rgb, depth, intrinsics, points=None, exclude_mask=None):
+            Counting.calls += 1
+            return [f"segment of look {Counting.calls}"]
+
+    h, w = touching.depth.shape
+    system = SegmenterSystem(Counting(), touching.intrinsics, period=0.1)
+    context = system.CreateDefaultContext()
+    system.GetInputPort("color_image").FixValue(context, ImageRgba8U(w, h))
+    system.GetInputPort("depth_image").FixValue(context, ImageDepth32F(w, h))
+    enabled = system.GetInputPort("enabled")
+    enabled.FixValue(context, False)
+    for _ in range(3):
+        system.ExecuteInitializationEvents(context)
+    assert Counting.calls == 0 and system.GetOutputPort("segments").Eval(context) == []
+    enabled.FixValue(context, True)
+    for _ in range(3):
+        system.ExecuteInitializationEvents(context)
+    assert Counting.calls == 1 and system.GetOutputPort("segments").Eval(context) == ["segment of look 1"]
+    enabled.FixValue(context, False)
+    system.ExecuteInitializationEvents(context)
+    assert system.GetOutputPort("segments").Eval(context) == []
+    enabled.FixValue(context, True)
+    system.ExecuteInitializationEvents(context)
+    assert Counting.calls == 2 and system.GetOutputPort("segments").Eval(context) == ["segment of look 2"]
+
+
 def test_segment_command_writes_masks(touching, tmp_path, capsys):
     img, dep = tmp_path / "scene.png", tmp_path / "depth.npy"
     cv2.imwrite(str(img), touching.color[:, :, ::-1])

@@ -192,7 +192,8 @@ def test_pick_goes_from_observe_to_holding_with_the_transferred_grasp():
     assert outcome.result is Result.DONE and outcome.message == "holding 'hammer'"
     assert [s.step for s in outcome.steps] == ["observe", "segment", "match", "grasp transfer",
                                                "approach, grasp, lift, hold"]
-    assert [c.kind for c in rig.commands] == [Motion.OBSERVE, Motion.GRASP, Motion.HOLD]
+    assert [c.kind for c in rig.commands] == [Motion.OBSERVE, Motion.GRASP, Motion.RELEASE, Motion.HOLD]
+    assert rig.out("state") == "idle"  # reported at the hold, idle once let go
     grasp_cmd = rig.commands[1]
     expected = HERE @ X_OtrueG
     assert np.linalg.norm(grasp_cmd.plan.X_WG[:3, 3] - expected[:3, 3]) < 0.002
@@ -232,7 +233,7 @@ def test_scan_then_found():
     outcome = rig.out("outcome")
     assert outcome.result is Result.DONE, outcome.message
     assert [c.kind for c in rig.commands] == [Motion.OBSERVE, Motion.SCAN, Motion.SCAN, Motion.GRASP,
-                                              Motion.HOLD]
+                                              Motion.RELEASE, Motion.HOLD]
     assert len(outcome.looked_at) == 3 and outcome.looked_at[2].startswith("scan pose 2")
     assert [s.step for s in outcome.steps].count("scan") == 2
 
@@ -243,6 +244,7 @@ def test_a_failed_grasp_is_reported_with_the_motion_systems_reason():
     rig.run(1.5)
     outcome = rig.out("outcome")
     assert outcome.result is Result.FAILED and "the object slipped" in outcome.message
+    assert [c.kind for c in rig.commands][-2:] == [Motion.RELEASE, Motion.HOLD]  # lets go, whatever it holds
 
 
 def test_requests_while_busy_are_queued_in_order_and_overflow_is_refused():
@@ -265,8 +267,8 @@ def test_requests_while_busy_are_queued_in_order_and_overflow_is_refused():
     rig.run(0.5)
     assert rig.out("outcome").message == "learned 'mug'"
     rig.run(1.5)  # the queued pick runs next, then the queued learn
-    assert [c.kind for c in rig.commands][:5] == [Motion.OBSERVE, Motion.HOLD, Motion.OBSERVE,
-                                                  Motion.GRASP, Motion.HOLD]
+    assert [c.kind for c in rig.commands][:6] == [Motion.OBSERVE, Motion.HOLD, Motion.OBSERVE,
+                                                  Motion.GRASP, Motion.RELEASE, Motion.HOLD]
     rig.run(1.0)
     assert [r.name for r in rig.registered] == ["mug", "cup"]
     assert rig.out("outcome").number == 4  # learn mug, the refusal, pick hammer, learn cup

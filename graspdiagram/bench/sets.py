@@ -122,6 +122,12 @@ def grasp_sets(bench: str) -> dict[str, SeededSet]:
     }
 
 
+def imitation_sets() -> dict[str, SeededSet]:
+    """The dev and eval sets of `bench imitation` (the grasp benches' objects and seeds)."""
+    return {name: SeededSet(BenchSet("imitation", s.set.name, s.set.role, s.set.what), s.seeds, s.objects)
+            for name, s in grasp_sets("imitation").items()}
+
+
 def registration_sets() -> dict[str, SeededSet]:
     """The dev and eval sets of `bench registration`."""
     return {

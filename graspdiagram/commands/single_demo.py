@@ -9,10 +9,12 @@ from graspdiagram.commands.options import (
     Output,
     add_arm_option,
     add_json_option,
+    add_scaleout_options,
     add_scenario_option,
     add_set_option,
     add_store_option,
     check_range,
+    scaleout_from,
 )
 from graspdiagram.errors import GraspDiagramError
 
@@ -20,11 +22,12 @@ METHODS = ("single-demo", "imitation")
 
 
 def register(sub, bench_sub) -> None:
-    demo = sub.add_parser("demo", help="demonstrate once, learn, and grasp the object where it moves (simulation)")
-    demo.add_argument("--method", choices=METHODS, default="single-demo")
-    add_arm_option(demo)  # default: the scenario's arm (panda without a scenario)
+    demo = sub.add_parser("demo", help="the main job in simulation: imitation (teach by voice and demonstration, "
+                                       "pick on request; Gen3) or single-demo (Panda)")
+    demo.add_argument("--method", choices=METHODS, default="imitation")
+    add_arm_option(demo)  # default: the scenario's arm, else gen3 for imitation and panda for single-demo
     add_scenario_option(demo)
-    demo.add_argument("--object", default="mug", help="shipped object name or model path (default mug)")
+    demo.add_argument("--object", default="mug", help="single-demo: shipped object name or model path (default mug)")
     demo.add_argument("--attempts", type=int, default=3, help="grasps after training, object moved each time")
     demo.add_argument("--operator", choices=["scripted", "meshcat"], default="scripted",
                       help="who demonstrates: a scripted operator, or you with meshcat sliders")
@@ -32,6 +35,10 @@ def register(sub, bench_sub) -> None:
     add_store_option(demo)
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--headless", action="store_true", help="no meshcat; run as fast as possible")
+    demo.add_argument("--voice", choices=["clips", "text"], default="clips",
+                      help="imitation: the shipped spoken clips through Whisper, or plain text (no ASR)")
+    demo.add_argument("--say", nargs="+", type=Path, default=[], metavar="FILE",
+                      help="imitation: your own recordings (WAV), played as extra requests at the end")
     add_json_option(demo, "the demonstration, training and attempt results")
     demo.set_defaults(func=run_demo)
 
@@ -44,6 +51,7 @@ def register(sub, bench_sub) -> None:
     bench.add_argument("--objects", nargs="+", help="objects to demonstrate (default: the set's; makes the set external)")
     bench.add_argument("--iterations", type=int, default=2000)
     add_json_option(bench, "the results", required=True)
+    add_scaleout_options(bench, "demonstration, training and grasp trial")
     bench.set_defaults(func=run_bench)
 
     curves = bench_sub.add_parser("single-demo-training", help="validation accuracy over training: single vs multi vs Reptile (paper Fig. 6)")
@@ -65,11 +73,11 @@ def run_demo(args) -> int:
     check_range("attempts", args.attempts, 0)
     check_range("iterations", args.iterations, 1)
     if args.method == "imitation":
-        raise GraspDiagramError(
-            "the imitation demo (voice, CP-CVV matching, grasp transfer) is not assembled yet",
-            "run `graspdiagram demo --method single-demo`; its parts work alone: "
-            "`graspdiagram hear`, `graspdiagram learn`, `graspdiagram bench cpcvv`",
-        )
+        from graspdiagram.commands.imitation import run_imitation_demo
+
+        return run_imitation_demo(args)
+    if args.arm is None and args.scenario is None:
+        args.arm = "panda"
     from graspdiagram.single_demo.session import run_single_demo_session
 
     out = Output(args.json)
@@ -82,20 +90,28 @@ def run_bench(args) -> int:
     check_range("iterations", args.iterations, 1)
     from graspdiagram.bench.sets import choose_set
     from graspdiagram.bench.single_demo import GRASP_SETS, bench_single_demo
+    from graspdiagram.scaleout import open_pool
     from graspdiagram.scenario import scenario_from
 
     n_objects = len(args.objects or GRASP_SETS[args.set].objects)  # object k trains with seed k
     chosen = choose_set(GRASP_SETS, args.set, args.seed, n_objects, args.objects)
     out = Output(args.json)
+    scaleout = scaleout_from(args, out)
     out.say(chosen.set.announce())
-    result = bench_single_demo(scenario_from(args.scenario, args.arm), args.trials, chosen, args.iterations)
-    out.say(f"{args.arm}: {result['successes']}/{result['trials']} grasps ({100 * result['success_rate']:.0f}%), "
+    with open_pool(scaleout) as pool:
+        result = bench_single_demo(scenario_from(args.scenario, args.arm), args.trials, chosen, args.iterations,
+                                   pool=pool)
+        _say_bench(out, args.arm, result)
+        out.write(result)
+    return 0
+
+
+def _say_bench(out: Output, arm: str, result: dict) -> None:
+    out.say(f"{arm}: {result['successes']}/{result['trials']} grasps ({100 * result['success_rate']:.0f}%), "
             f"training median {result['train_seconds_median']:.0f} s "
             f"({result['train_seconds_median_with_meta_init']:.0f} s with the Reptile initialisation), frame {result['frame_ms_median']:.1f} ms")
     for reason, count in result["failures"].items():
         out.say(f"  {count} x {reason}")
-    out.write(result)
-    return 0
 
 
 def run_curves(args) -> int:

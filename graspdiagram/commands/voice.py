@@ -5,6 +5,8 @@ hear: transcript, intent, object phrase and, against a store, the learned object
 bench voice: espeak-ng commands across voices, speeds and noise -> accuracy, refused and
 wrong-action rates + latency, split by names in and out of the code's lists, on one of the
 sets of graspdiagram.bench.voice.SETS (docs/evaluation.md; default dev, where settings are chosen).
+voice clips: the simulated person's spoken requests (models/voice), made with espeak-ng
+(graspdiagram.language.voice_clips).
 Heavy imports (faster_whisper, torch) happen inside the functions: `--help` stays fast.
 """
 
@@ -51,6 +53,17 @@ def register(sub, bench_sub) -> None:
     bench.add_argument("--no-confirm", action="store_true",
                        help="never ask 'did you say X?' (refuse an ambiguous object, learn an unlisted name as heard)")
     bench.set_defaults(func=run_bench_voice)
+
+    voice = sub.add_parser("voice", help="the simulated person's spoken requests (WAV clips)")
+    voice_sub = voice.add_subparsers(dest="voice_command", required=True, metavar="WHAT")
+    clips = voice_sub.add_parser("clips", help="make the learn / pick request clips with espeak-ng",
+                                 description="Synthesise 'learn X' and 'pick up X' for every shipped object "
+                                             "(or --objects) with espeak-ng into WAVs + manifest.json + README.md.")
+    clips.add_argument("--out", required=True, metavar="DIR", help="folder to write, e.g. models/voice")
+    clips.add_argument("--seed", type=int, help="seed of the voices and phrasings drawn (default: ClipConfig's, 0)")
+    clips.add_argument("--objects", nargs="+", metavar="NAME",
+                       help="shipped object names (default all); other objects' clips in DIR are kept")
+    clips.set_defaults(func=run_voice_clips)
 
 
 def _add_recognizer_options(parser: argparse.ArgumentParser) -> None:
@@ -169,4 +182,32 @@ def run_bench_voice(args: argparse.Namespace) -> int:
     report["cpu_count"] = os.cpu_count()
     out.say(format_table(report))
     out.write(report)
+    return 0
+
+
+def run_voice_clips(args: argparse.Namespace) -> int:
+    import subprocess
+
+    from graspdiagram.bench.voice import espeak_path, synthesize
+    from graspdiagram.language.voice_clips import ClipConfig, folder_bytes, write_clips
+    from graspdiagram.station.objects import object_names
+
+    exe = espeak_path()
+    if exe is None:
+        raise AudioError("espeak-ng is not installed; `voice clips` synthesises the requests with it",
+                         "apt-get install espeak-ng (make system-deps); the shipped clips in models/voice "
+                         "need nothing")
+    shipped = object_names()
+    names = list(dict.fromkeys(args.objects)) if args.objects else shipped
+    unknown = [n for n in names if n not in shipped]
+    if unknown:
+        raise GraspDiagramError(f"unknown object {', '.join(map(repr, unknown))}",
+                                f"pass --objects with shipped names: {', '.join(shipped)}")
+    version = subprocess.run([exe, "--version"], capture_output=True, text=True).stdout.strip()
+    config = ClipConfig() if args.seed is None else ClipConfig(seed=args.seed)
+    manifest = write_clips(args.out, names, config, synthesize,
+                           version.split("  Data at")[0] or "espeak-ng")
+    made = [c for c in manifest.all_clips if c.object in names]
+    print(f"wrote {len(made)} clips for {len(names)} objects into {args.out} "
+          f"({len(manifest.all_clips)} clips in all, {folder_bytes(manifest) / 1e6:.1f} MB)")
     return 0

@@ -44,6 +44,11 @@ class GraspTransferConfig:
     finger_depth: float = 0.012  # the fingertips reach this far past G along +Z_G (half a pad, a margin)
     finger_thickness: float = 0.01  # each finger's outer face lies this far beyond its pad
     approach_distance: float = 0.10  # the pre-grasp pose backs off this far along -Z_G
+    # The fingers open only as wide as the found object is across the closing axis (from its
+    # depth points) plus this clearance on each side, so that in clutter they miss the
+    # neighbours; never wider than the stored grasp's width.
+    approach_clearance: float = 0.012
+    finger_band: float = 0.02  # how far along +X_G from G the fingers (and so that width) reach
 
 
 @dataclass
@@ -55,7 +60,8 @@ class GraspPlan:
     X_WG: np.ndarray | None = None  # the grasp pose
     X_WPregrasp: np.ndarray | None = None  # the approach pose, before closing in
     X_WO: np.ndarray | None = None  # the object frame rebuilt for the found segment
-    width: float = 0.0  # the opening width at the grasp (metres)
+    width: float = 0.0  # the stored grasp's opening width (metres)
+    approach_width: float = 0.0  # how wide to open on the way in (0: the gripper's widest)
     details: dict = field(default_factory=dict)  # reach, lowest fingertip z, yaw
 
 
@@ -169,4 +175,20 @@ def plan_grasp(obj: LearnedObject, segment: Segment, depth: np.ndarray, intrinsi
         return _refuse(f"the fingers would go {1000 * (floor - lowest):.1f} mm into the table (lowest "
                        f"fingertip at z = {1000 * lowest:.1f} mm, table top + margin at "
                        f"{1000 * floor:.1f} mm); teach {obj.name!r} with a grasp higher up", **details)
-    return GraspPlan(True, "", X_WG, X_WPre, X_WO, float(obj.grasp.width), details)
+    across = width_across(segment, depth, intrinsics, X_WC, X_WG, cfg.finger_band)
+    details["width_across_m"] = across
+    approach = min(float(obj.grasp.width), across + 2 * cfg.approach_clearance) if across > 0 else 0.0
+    return GraspPlan(True, "", X_WG, X_WPre, X_WO, float(obj.grasp.width), approach, details)
+
+
+def width_across(segment: Segment, depth: np.ndarray, intrinsics: CameraIntrinsics, X_WC: np.ndarray,
+                 X_WG: np.ndarray, band: float) -> float:
+    """How wide the segment is along the closing axis +Y_G where the fingers go: its depth points
+    within `band` of G along +X_G (2nd-98th percentile; 0 without enough points)."""
+    points_W = transform_points(X_WC, segment_points_C(segment, depth, intrinsics))
+    offsets = (points_W - X_WG[:3, 3]) @ X_WG[:3, :2]  # along +X_G, +Y_G
+    near = offsets[np.abs(offsets[:, 0]) < band, 1]
+    if len(near) < 20:
+        return 0.0
+    lo, hi = np.percentile(near, [2, 98])
+    return float(hi - lo)

@@ -22,6 +22,7 @@ class Motion(enum.Enum):
     OBSERVE = "observe"  # the observe pose (the wrist camera over the workspace)
     SCAN = "scan"  # scan pose `scan_index` (1..N)
     GRASP = "grasp"  # approach, grasp, lift, hold the plan's grasp
+    RELEASE = "release"  # lower what is held back onto the table, open, rise
 
 
 @dataclass(frozen=True)
@@ -55,9 +56,10 @@ class Request:
 @dataclass(frozen=True)
 class StepTiming:
     step: str
-    start: float
+    start: float  # simulation time
     end: float
     detail: str = ""
+    compute_s: float = 0.0  # wall-clock seconds the step's own computation took (registration)
 
     @property
     def seconds(self) -> float:

@@ -4,11 +4,14 @@ pose and gripper commands, and a MotionStatus comes back (seed 000, Fig. 1: "mot
     HOLD     keep the pose measured when the command arrived, the gripper as it was; done at once
     OBSERVE  the observe pose: the wrist camera looking straight down on the workspace centre
     SCAN i   scan pose i (1..N) of the config: the camera looking down on one part of the workspace
-    GRASP    pre-grasp (the plan's approach pose) -> grasp pose -> close to the plan's width less
+    GRASP    pre-grasp (the plan's approach pose, the gripper open to the plan's approach width)
+             -> grasp pose -> close to the plan's width less
              a squeeze, with force -> lift -> hold; done and ok when lifted and held with the
              gripper stopped short of its commanded width (an object between the fingers), done
              and not ok with the reason otherwise (a pose not reached in time, closed on nothing,
              dropped, no plan)
+    RELEASE  after a grasp that lifted: back down by the lift (or until what it holds rests on
+             something), open, rise by the lift; after any other command: open where it is, rise
 
 A pose counts as reached when the measured grasp frame G stays within a position and angle
 tolerance of the commanded one for `settle_s`. The whole machine lives in one abstract state (a
@@ -74,7 +77,7 @@ class MotionConfig:
     # plan's width is the person's fingertip distance plus a 0.02 m margin
     # (registration/grasp_from_hand.py), wider than the object by the margin and the fingers'
     # own thickness: the squeeze must exceed both.
-    squeeze: float = 0.04
+    squeeze: float = 0.055
     force: float = 40.0  # N
     close_min_s: float = 0.4  # closing takes at least this long ...
     close_max_s: float = 2.5  # ... and at most this long (fingers still moving: go on anyway)
@@ -82,9 +85,11 @@ class MotionConfig:
     # them short of it at once. Stopped (slower than `still_rate`, m/s) within `empty_margin` (m)
     # of the commanded width: nothing in between.
     still_rate: float = 0.003
-    empty_margin: float = 0.004
+    empty_margin: float = 0.003
     lift: float = 0.10  # m, straight up from the grasp pose
     hold_s: float = 1.0  # holding the lifted object this long before done
+    open_s: float = 0.6  # RELEASE: the gripper opens this long before rising
+    lower_s: float = 3.0  # RELEASE: lowering stopped short this long (on something): open there
 
     @classmethod
     def over(cls, workspace: Workspace, **overrides) -> MotionConfig:
@@ -192,6 +197,8 @@ class MotionSystem(LeafSystem):
             if not 1 <= i <= len(self.scan_poses):
                 return self._fail(base, f"no scan pose {i}: the config has scan poses 1..{len(self.scan_poses)}")
             return self._go(base, f"scan {i}", self.scan_poses[i - 1], t)
+        if command.kind is Motion.RELEASE:
+            return self._release(base, s, X_meas, t)
         plan = command.plan
         if plan is None or not plan.ok or plan.X_WG is None or plan.X_WPregrasp is None:
             why = plan.reason if plan is not None and plan.reason else "the grasp command carries no usable plan"
@@ -203,8 +210,16 @@ class MotionSystem(LeafSystem):
         goals = (("descend", flipped), ("close", flipped), ("lift", offset_along_world_z(flipped, self.config.lift)),
                  ("hold", offset_along_world_z(flipped, self.config.lift)))
         close_width = max(0.0, min(plan.width, self.max_width) - self.config.squeeze)
-        base = replace(base, gripper=(self.open_width, self.config.force), close_width=close_width)
+        opening = min(plan.approach_width, self.open_width) if plan.approach_width > 0 else self.open_width
+        base = replace(base, gripper=(opening, self.config.force), close_width=close_width)
         return replace(self._go(base, "approach", X_WPre, t), goals=goals)
+
+    def _release(self, base: MotionState, previous: MotionState, X_meas: RigidTransform, t: float) -> MotionState:
+        lifted = previous.kind is Motion.GRASP and previous.phase == "hold"
+        lift = self.config.lift
+        X_down = offset_along_world_z(X_meas, -lift) if lifted else X_meas
+        goals = (("open", X_down), ("rise", offset_along_world_z(X_down, lift)))
+        return replace(self._go(base, "lower", X_down, t), goals=goals)
 
     def _go(self, s: MotionState, phase: str, target: RigidTransform, t: float) -> MotionState:
         return replace(s, phase=phase, target=target, phase_start=t, reached_since=None,
@@ -232,6 +247,8 @@ class MotionSystem(LeafSystem):
                 return self._fail(s, f"the gripper closed on nothing (width {1000 * width:.1f} mm, "
                                      f"commanded {1000 * s.close_width:.1f} mm)")
             return self._next_goal(s, t)
+        if s.phase == "open":
+            return s if elapsed + 1e-9 < cfg.open_s else self._next_goal(s, t)
         if s.phase == "hold":
             if width <= s.close_width + cfg.empty_margin:
                 return self._fail(s, f"the object slipped out while holding (width {1000 * width:.1f} mm)")
@@ -239,6 +256,8 @@ class MotionSystem(LeafSystem):
                 return s
             return replace(s, status=MotionStatus(s.sequence, True, True, "hold"))
         s, reached = self._reached(s, X_meas, t)
+        if not reached and s.kind is Motion.RELEASE and s.phase == "lower" and elapsed > cfg.lower_s:
+            return self._next_goal(s, t)  # what it holds rests on something: let go there
         if not reached:
             if elapsed > cfg.move_timeout_s:
                 where = np.round(s.target.translation(), 3).tolist()
@@ -248,6 +267,8 @@ class MotionSystem(LeafSystem):
             if s.phase == "lift" and width <= s.close_width + cfg.empty_margin:
                 return self._fail(s, f"the object was dropped on the way up (width {1000 * width:.1f} mm)")
             return self._next_goal(s, t)
+        if s.goals:
+            return self._next_goal(s, t)
         return replace(s, status=MotionStatus(s.sequence, True, True, s.phase))
 
     def _next_goal(self, s: MotionState, t: float) -> MotionState:
@@ -255,6 +276,8 @@ class MotionSystem(LeafSystem):
         s = self._go(replace(s, goals=rest), phase, target, t)
         if phase == "close":
             s = replace(s, gripper=(s.close_width, self.config.force))
+        elif phase == "open":
+            s = replace(s, gripper=(self.open_width, self.config.force))
         return s
 
 

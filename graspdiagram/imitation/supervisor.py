@@ -4,7 +4,8 @@ interpreted voice commands into registration and picking, one step at a time.
     learn X: observe -> object image -> wait for the person's grasp -> grasp image -> register
              (the Registrar: the store, in one transaction) -> confirm
     pick X:  observe -> segment -> match (the Matcher, targeting X) -> grasp transfer ->
-             approach / grasp / lift / hold (the motion system) -> report;
+             approach / grasp / lift / hold (the motion system) -> report -> put it back down
+             (release: lower, open, rise; requests heard meanwhile wait in the queue);
              not found at a view: scan pose 1..N, then "not found" with where it looked.
 
 Refusals come back as an Outcome on the output port, nothing stored and nothing moved: an
@@ -21,7 +22,9 @@ utterance), `hand_landmarks` (list[HandLandmarks]), `segments` (list[Segment]), 
 (perception.matcher_system.MatchResult), `motion_status` (MotionStatus), `color_image`
 (ImageRgba8U), `depth_image` (ImageDepth32F), `camera_pose` (RigidTransform X_WC).
 Outputs: `state` (str), `request` (Request or None), `outcome` (the last Outcome),
-`motion_command` (MotionCommand), `target_object` (str or None, for the Matcher).
+`motion_command` (MotionCommand), `target_object` (str or None, for the Matcher), `perceive`
+(bool: the segmenter's enable, true only while segmenting and matching, so the heavy
+perception runs only where its result is read).
 
 The whole machine lives in one abstract state (a SupervisorState, replaced, never mutated) and
 advances in a periodic unrestricted update; outputs only read it.
@@ -31,6 +34,7 @@ from __future__ import annotations
 
 import enum
 import logging
+import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -74,6 +78,7 @@ class Phase(enum.Enum):
     MATCH = "match"
     TRANSFER = "grasp transfer"
     GRASP = "approach, grasp, lift, hold"
+    RELEASE = "release"
 
 
 @dataclass(frozen=True)
@@ -152,6 +157,7 @@ class TaskSupervisor(LeafSystem):
             ("motion_command", lambda: AbstractValue.Make(MotionCommand()), lambda s: s.command),
             ("target_object", lambda: AbstractValue.Make(None),
              lambda s: s.request.name if s.request and s.request.intent == PICK else None),
+            ("perceive", lambda: AbstractValue.Make(False), lambda s: s.phase in (Phase.SEGMENT, Phase.MATCH)),
         ):
             self.DeclareAbstractOutputPort(name, make, self._reader(get), held)
 
@@ -212,12 +218,14 @@ class TaskSupervisor(LeafSystem):
         outcome = Outcome(Result.REFUSED, message, request, number=s.outcome.number + 1)
         return self._finish_outcome(s, outcome, t, keep_current=True)
 
-    def _finish_outcome(self, s, outcome: Outcome, t, keep_current=False) -> SupervisorState:
+    def _finish_outcome(self, s, outcome: Outcome, t, keep_current=False, release=False) -> SupervisorState:
         req = outcome.request
         LOG.info("t=%.2f %s '%s %s': %s", t, outcome.result.value, req.intent if req else "",
                  req.name if req else "", outcome.message)
         if keep_current:
             return replace(s, outcome=outcome)
+        if release:  # reported; the request ends when the gripper has let go
+            return self._go(replace(s, outcome=outcome), Phase.RELEASE, t, self._command_for(s, Motion.RELEASE))
         return replace(SupervisorState(), queue=s.queue, last_sequence=s.last_sequence, outcome=outcome,
                        command=self._command_for(s, Motion.HOLD))
 
@@ -234,18 +242,19 @@ class TaskSupervisor(LeafSystem):
     def _go(self, s, phase: Phase, t: float, command: MotionCommand | None = None) -> SupervisorState:
         return replace(s, phase=phase, step_start=t, command=command or s.command)
 
-    def _step_done(self, s, t: float, detail: str = "") -> SupervisorState:
-        step = StepTiming(s.phase.value, s.step_start, t, detail)
+    def _step_done(self, s, t: float, detail: str = "", compute_s: float = 0.0) -> SupervisorState:
+        step = StepTiming(s.phase.value, s.step_start, t, detail, compute_s)
         LOG.info("t=%.2f '%s %s' step %s: %.2f s%s", t, s.request.intent, s.request.name, step.step,
                  step.seconds, f" ({detail})" if detail else "")
         return replace(s, steps=s.steps + (step,))
 
-    def _end(self, s, t: float, result: Result, message: str, step: bool = True, **extra) -> SupervisorState:
+    def _end(self, s, t: float, result: Result, message: str, step: bool = True, release: bool = False,
+             **extra) -> SupervisorState:
         if step:  # the step that ends the request
             s = self._step_done(s, t, message if result is not Result.DONE else "")
         outcome = Outcome(result, message, s.request, s.steps, s.outcome.number + 1,
                           looked_at=s.looked_at, **extra)
-        return self._finish_outcome(s, outcome, t)
+        return self._finish_outcome(s, outcome, t, release=release)
 
     def _snapshot(self, context) -> Snapshot:
         return Snapshot(_rgb(self._color.Eval(context)), _depth(self._depth_in.Eval(context)),
@@ -288,13 +297,16 @@ class TaskSupervisor(LeafSystem):
             s = self._step_done(replace(s, grasp_view=self._snapshot(context)), t)
             return self._go(s, Phase.REGISTER, t)
         if s.phase is Phase.REGISTER:
+            start = time.perf_counter()
             try:
                 learned = self.registrar(RegistrationRequest(req.name, s.object_view, s.grasp_view,
                                                              self.intrinsics, s.hands))
             except GraspDiagramError as err:
                 fix = f"; {err.fix}" if err.fix else ""
-                return self._end(s, t, Result.REFUSED, f"{req.name!r} not learned: {err.problem}{fix}")
-            return self._end(s, t, Result.DONE, f"learned {req.name!r}", learned=learned)
+                s = self._step_done(s, t, err.problem, compute_s=time.perf_counter() - start)
+                return self._end(s, t, Result.REFUSED, f"{req.name!r} not learned: {err.problem}{fix}", step=False)
+            s = self._step_done(s, t, compute_s=time.perf_counter() - start)
+            return self._end(s, t, Result.DONE, f"learned {req.name!r}", step=False, learned=learned)
         if s.phase is Phase.SEGMENT:
             if t - s.step_start + 1e-9 < cfg.settle_s:
                 return s
@@ -334,9 +346,21 @@ class TaskSupervisor(LeafSystem):
                 return s
             if not status.ok:
                 return self._end(s, t, Result.FAILED, f"the grasp of {req.name!r} failed: {status.reason}",
-                                 plan=s.command.plan)
-            return self._end(s, t, Result.DONE, f"holding {req.name!r}", plan=s.command.plan)
+                                 release=True, plan=s.command.plan)
+            return self._end(s, t, Result.DONE, f"holding {req.name!r}", release=True, plan=s.command.plan)
+        if s.phase is Phase.RELEASE:
+            done, status = self._motion_done(s, context, t)
+            if not done:
+                return s
+            if not status.ok:
+                LOG.warning("t=%.2f release after '%s %s': %s", t, req.intent, req.name, status.reason)
+            return self._finish_release(s, t)
         return s
+
+    def _finish_release(self, s, t: float) -> SupervisorState:
+        LOG.info("t=%.2f '%s %s': released, idle", t, s.request.intent, s.request.name)
+        return replace(SupervisorState(), queue=s.queue, last_sequence=s.last_sequence, outcome=s.outcome,
+                       command=self._command_for(s, Motion.HOLD))
 
     def _size_mismatch(self, obj: LearnedObject, match: MatchResult, depth, X_WC) -> str:
         """Why the match's size rules it out ("" when it does not, or the cue is off)."""

@@ -119,28 +119,8 @@ def generate_clutter_scene(
     chosen = [candidates[i] for i in rng.choice(len(candidates), n, replace=False)]
     if prepare is not None:
         chosen = [prepare(c) for c in chosen]
-    placer = _Placer(chosen)
-    x0, x1, y0, y1 = cfg.region
-    placed: list[int] = []
-    for i in range(n):
-        yaw = rng.uniform(-math.pi, math.pi)
-        mode = rng.uniform()
-        ok = False
-        if placed and mode < cfg.touch_probability:
-            ok = placer.push_against(i, placed[int(rng.integers(len(placed)))], yaw,
-                                     rng.uniform(-math.pi, math.pi), placed)
-        elif placed and mode < cfg.touch_probability + cfg.stack_probability:
-            j = placed[int(rng.integers(len(placed)))]
-            offset = rng.normal(0.0, 0.02, 2)
-            ok = placer.lay_onto(i, j, yaw, offset, placed)
-        if not ok:
-            for _ in range(40):
-                xy = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)])
-                if placer.set_down(i, xy, yaw, placed):
-                    ok = True
-                    break
-        if ok:
-            placed.append(i)
+    placer = Placer(chosen)
+    placed = place_objects(placer, range(n), rng, cfg.region, cfg.touch_probability, cfg.stack_probability)
     objects = [(chosen[i], placer.pose(i)) for i in placed]
     centre = np.mean([X.translation()[:2] for _, X in objects], axis=0)
     distance = rng.uniform(*cfg.camera_distance)
@@ -160,12 +140,42 @@ def generate_clutter_scene(
     return ClutterScene(seed=seed, objects=objects, X_WC=X_WC, table_rgba=table_rgba)
 
 
+def place_objects(placer: "Placer", indices: Sequence[int], rng: np.random.Generator,
+                  region: tuple[float, float, float, float], touch_probability: float,
+                  stack_probability: float) -> list[int]:
+    """Places the placer's objects `indices` in turn: each pushed against an earlier one until
+    they touch, laid onto one, or set down apart in `region` (x0, x1, y0, y1), by `rng`.
+    Returns the indices placed (an object that finds no room stays parked)."""
+    x0, x1, y0, y1 = region
+    placed: list[int] = []
+    for i in indices:
+        yaw = rng.uniform(-math.pi, math.pi)
+        mode = rng.uniform()
+        ok = False
+        if placed and mode < touch_probability:
+            ok = placer.push_against(i, placed[int(rng.integers(len(placed)))], yaw,
+                                     rng.uniform(-math.pi, math.pi), placed)
+        elif placed and mode < touch_probability + stack_probability:
+            j = placed[int(rng.integers(len(placed)))]
+            offset = rng.normal(0.0, 0.02, 2)
+            ok = placer.lay_onto(i, j, yaw, offset, placed)
+        if not ok:
+            for _ in range(40):
+                xy = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)])
+                if placer.set_down(i, xy, yaw, placed):
+                    ok = True
+                    break
+        if ok:
+            placed.append(i)
+    return placed
+
+
 def touching_scene(names: Sequence[str], seed: int = 0, camera_distance: float = 0.55,
                    elevation_deg: float = 65.0) -> ClutterScene:
     """The first object in the middle of the table, each next one pushed against the previous
     one until they touch (a known hard case: one piece in depth, two objects)."""
     rng = np.random.default_rng(seed)
-    placer = _Placer(list(names))
+    placer = Placer(list(names))
     placer.set_down(0, np.array([0.5, 0.0]), rng.uniform(-math.pi, math.pi), [])
     placed = [0]
     for i in range(1, len(names)):
@@ -206,7 +216,7 @@ def best_iou_per_object(gt_masks: dict[str, np.ndarray], predicted: Sequence[np.
     return out
 
 
-class _Placer:
+class Placer:
     """A plant holding the table and the chosen objects, for signed-distance placement."""
 
     PARK = 50.0  # objects not placed yet wait far away
@@ -224,7 +234,9 @@ class _Placer:
         self.bodies = [object_body(self.plant, inst) for inst in instances]
         self.table_ids = set(self.plant.GetCollisionGeometriesForBody(table))
         self.ids = [set(self.plant.GetCollisionGeometriesForBody(b)) for b in self.bodies]
-        self.poses = {}
+        self.park_all()
+
+    def park_all(self) -> None:
         for i in range(len(self.bodies)):
             self._set(i, 0.0, np.array([self.PARK + i, self.PARK, 0.0]))
 

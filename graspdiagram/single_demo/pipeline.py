@@ -32,6 +32,7 @@ from graspdiagram.learning.reptile import ReptileConfig, reptile_init
 from graspdiagram.perception.grasp_net_system import GraspNetSystem, ModelSlot, analyse
 from graspdiagram.scenario import Scenario
 from graspdiagram.station import ports
+from graspdiagram.station.arms import arm_spec
 from graspdiagram.station.factory import make_station
 from graspdiagram.station.grasp_check import GraspOutcome, GraspRecorder, judge_grasp
 from graspdiagram.station.ik import solve_grasp_frame_ik
@@ -241,6 +242,30 @@ def demo_motion(demo: Demonstration, net: GraspNet, open_width: float) -> DemoMo
     )
 
 
+def build_attempt_diagram(scenario: Scenario, net: GraspNet, motion: DemoMotion,
+                          config: SingleDemoConfig = SingleDemoConfig(), meshcat=None):
+    """The single-demo diagram of one attempt: station -> GraspNetSystem (the net in a ModelSlot)
+    -> SingleDemoServo -> station. Returns (diagram, station, grasp_net, servo)."""
+    station = make_station(scenario, meshcat=meshcat)
+    builder = DiagramBuilder()
+    builder.AddNamedSystem("station", station)
+    camera = station.wrist_camera
+    if camera is None:
+        raise GraspDiagramError("the single-demo servo needs the wrist camera; the scenario has none",
+                                "add cameras: {wrist: {...}} to the scenario (or leave cameras out for the default)")
+    grasp_net = builder.AddNamedSystem("grasp_net", GraspNetSystem(ModelSlot(net), period=1.0 / camera.fps))
+    builder.Connect(station.GetOutputPort(ports.COLOR_IMAGE), grasp_net.GetInputPort(ports.COLOR_IMAGE))
+    image_size = (camera.width, camera.height)
+    servo = builder.AddNamedSystem("servo", SingleDemoServo(motion, image_size, config.servo))
+    builder.Connect(grasp_net.GetOutputPort("activation"), servo.GetInputPort("activation"))
+    builder.Connect(station.GetOutputPort(ports.EE_POSE), servo.GetInputPort(ports.EE_POSE))
+    builder.Connect(station.GetOutputPort(ports.CAMERA_POSE), servo.GetInputPort(ports.CAMERA_POSE))
+    _connect(builder, servo, station, [ports.EE_POSE_COMMAND, ports.EE_TWIST_COMMAND, ports.EE_COMMAND_MODE, ports.GRIPPER_COMMAND])
+    diagram = builder.Build()
+    diagram.set_name(f"single_demo_{scenario.arm}")
+    return diagram, station, grasp_net, servo
+
+
 def attempt_grasp(
     scenario: Scenario,
     instance: str,
@@ -262,22 +287,8 @@ def attempt_grasp(
     look_at = RigidTransform(X_WHover.rotation(), [xy[0], xy[1], 0.0])
     X_WStart = hover_pose_over(look_at, camera_in_grasp_frame(scenario), camera_height)
     scenario = dataclasses.replace(scenario, initial_q=list(solve_grasp_frame_ik(scenario.arm, X_WStart)))
-    station = make_station(scenario, meshcat=meshcat)
-    builder = DiagramBuilder()
-    builder.AddSystem(station)
-    camera = station.wrist_camera
-    if camera is None:
-        raise GraspDiagramError("the single-demo servo needs the wrist camera; the scenario has none",
-                                "add cameras: {wrist: {...}} to the scenario (or leave cameras out for the default)")
-    grasp_net = builder.AddSystem(GraspNetSystem(ModelSlot(net), period=1.0 / camera.fps))
-    builder.Connect(station.GetOutputPort(ports.COLOR_IMAGE), grasp_net.GetInputPort(ports.COLOR_IMAGE))
-    image_size = (camera.width, camera.height)
-    servo = builder.AddSystem(SingleDemoServo(demo_motion(demo, net, station.arm.max_width), image_size, config.servo))
-    builder.Connect(grasp_net.GetOutputPort("activation"), servo.GetInputPort("activation"))
-    builder.Connect(station.GetOutputPort(ports.EE_POSE), servo.GetInputPort(ports.EE_POSE))
-    builder.Connect(station.GetOutputPort(ports.CAMERA_POSE), servo.GetInputPort(ports.CAMERA_POSE))
-    _connect(builder, servo, station, [ports.EE_POSE_COMMAND, ports.EE_TWIST_COMMAND, ports.EE_COMMAND_MODE, ports.GRIPPER_COMMAND])
-    diagram = builder.Build()
+    diagram, station, grasp_net, servo = build_attempt_diagram(scenario, net, demo_motion(
+        demo, net, arm_spec(scenario.arm).max_width), config, meshcat)
     simulator = make_simulator(diagram, scenario, watched=meshcat is not None)
     root = simulator.get_mutable_context()
     servo.GetInputPort("attempt").FixValue(servo.GetMyMutableContextFromRoot(root), 0)

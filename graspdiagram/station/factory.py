@@ -1,21 +1,27 @@
-"""make_station: the one entry point that builds a station (simulated today; hardware next) for a scenario."""
+"""make_station: the one entry point that builds a station, simulated or hardware, for a scenario."""
 
 from __future__ import annotations
 
 from graspdiagram.errors import GraspDiagramError
 from graspdiagram.scenario import Scenario
+from graspdiagram.station.hardware.station import HardwareStation
 from graspdiagram.station.sim_station import SimStation
 
 
-def make_station(scenario: Scenario, meshcat=None, hardware: bool = False):
+def make_station(scenario: Scenario, meshcat=None, hardware: bool = False,
+                 kinematic_models: dict[str, str] | None = None, render_on_demand: bool = False):
     """A Diagram with the ports in graspdiagram.station.ports, for the scenario's arm.
 
     hardware=False simulates the arm (MultibodyPlant, SceneGraph, VTK wrist camera);
-    hardware=True will drive the real arm through its LCM driver with the same ports.
+    hardware=True drives the real arm (or graspdiagram hwsim) through its LCM drivers with the
+    same ports, on the bus and channels of scenario.hardware; meshcat is not used there.
+    kinematic_models, render_on_demand (simulation only): see SimStation (the simulated
+    person's hand; a wrist camera rendered when read).
     """
     if hardware:
-        raise GraspDiagramError(
-            "the hardware station (LCM drivers for Panda and Gen3) is not built yet",
-            "run in simulation (hardware=False); the hardware swap is a planned issue",
-        )
-    return SimStation(scenario, meshcat=meshcat)
+        if kinematic_models:
+            raise GraspDiagramError("kinematic models exist only in simulation",
+                                    "build the hardware station without kinematic_models")
+        return HardwareStation(scenario)
+    return SimStation(scenario, meshcat=meshcat, kinematic_models=kinematic_models,
+                      render_on_demand=render_on_demand)

@@ -24,6 +24,7 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraConfig
 
+from graspdiagram.errors import ScenarioError
 from graspdiagram.scenario import RENDERER_CLASS, RENDERER_NAME, TableConfig
 from graspdiagram.station.cameras import add_camera, camera_intrinsics
 from graspdiagram.station.objects import object_model_path
@@ -62,6 +63,22 @@ def add_object(
     (instance,) = parser.AddModels(str(path))
     if instance_name and plant.GetModelInstanceName(instance) != instance_name:
         plant.RenameModelInstance(instance, instance_name)
+    return instance
+
+
+def add_kinematic_model(plant: MultibodyPlant, path: str | Path, instance_name: str) -> ModelInstanceIndex:
+    """Adds a model whose bodies feel no gravity and touch nothing (it must carry no collision
+    geometry): it stays where its state puts it, to be seen, e.g. a simulated person's hand."""
+    parser = Parser(plant)
+    parser.SetAutoRenaming(True)
+    (instance,) = parser.AddModels(str(path))
+    if plant.GetModelInstanceName(instance) != instance_name:
+        plant.RenameModelInstance(instance, instance_name)
+    for body in plant.GetBodyIndices(instance):
+        if plant.GetCollisionGeometriesForBody(plant.get_body(body)):
+            raise ScenarioError(f"{path}: a kinematic model must carry no collision geometry",
+                                "remove its <collision> elements (it is only to be seen)")
+    plant.set_gravity_enabled(instance, False)
     return instance
 
 

@@ -28,7 +28,8 @@ from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.parsing import GetScopedFrameByName
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, StateInterpolatorWithDiscreteDerivative
 from pydrake.systems.sensors import CameraConfig
 from pydrake.visualization import ApplyVisualizationConfig
@@ -42,7 +43,7 @@ from graspdiagram.station.gripper import GripperServo
 from graspdiagram.station.placement import resolve_placements
 from graspdiagram.station.plant_systems import BlankCamera, FirstStepFlag, FramePose, GravityCompensation
 from graspdiagram.station.robot_model import ArmInstances, add_arm, camera_frame, grasp_frame, make_control_plant
-from graspdiagram.station.scene import add_object, add_table, object_body
+from graspdiagram.station.scene import add_kinematic_model, add_object, add_table, object_body
 
 WRIST_CAMERA_FRAME = "wrist_camera_optical"  # the wrist camera's colour sensor frame C
 
@@ -88,11 +89,44 @@ def _camera_in_grasp_frame(arm: str, wrist_yaml: str) -> RigidTransform:
     return C.CalcPose(plant.CreateDefaultContext(), grasp_frame(plant, instances))
 
 
+class NoFaults(LeafSystem):
+    """The simulated station's fault port: always "" (fault_reset is accepted and ignored)."""
+
+    def __init__(self):
+        super().__init__()
+        self.DeclareVectorInputPort(ports.FAULT_RESET, 1)
+        self.DeclareAbstractOutputPort(ports.FAULT, lambda: AbstractValue.Make(""), lambda context, output: None)
+
+
+def differential_ik(control_plant: MultibodyPlant, frame_name: str, spec: ArmSpec, dt: float):
+    """Drake's differential IK integrator for the frame `frame_name` of the arm-only control
+    plant, within its joint limits (simulated and hardware stations use this one)."""
+    params = DifferentialInverseKinematicsParameters(7, 7)
+    # The control plant's only moving joints are the arm's 7 (fingers are welded there).
+    joints = [control_plant.get_joint(i) for i in control_plant.GetJointIndices()]
+    joints = [j for j in joints if j.num_velocities() == 1]
+    q_lo = np.array([j.position_lower_limits()[0] for j in joints])
+    q_hi = np.array([j.position_upper_limits()[0] for j in joints])
+    v_max = np.array([j.velocity_upper_limits()[0] for j in joints])
+    params.set_joint_position_limits((q_lo + 0.02, q_hi - 0.02))
+    params.set_joint_velocity_limits((-0.8 * v_max, 0.8 * v_max))
+    params.set_nominal_joint_position(np.asarray(spec.home_q))
+    params.set_joint_centering_gain(0.02 * np.eye(7))
+    return DifferentialInverseKinematicsIntegrator(control_plant, control_plant.GetFrameByName(frame_name), dt, params)
+
+
 class SimStation(Diagram):
     """The simulated station for one scenario. Ports: see graspdiagram.station.ports."""
 
-    def __init__(self, scenario: Scenario, meshcat=None):
+    def __init__(self, scenario: Scenario, meshcat=None, kinematic_models: dict[str, str] | None = None,
+                 render_on_demand: bool = False):
+        """kinematic_models: instance name -> model file of free bodies without gravity or
+        collisions, posed by setting their state (a simulated person's hand); with any, the
+        station also exports the plant's `body_poses`. render_on_demand: the wrist camera renders
+        when its images are read instead of at its frame rate (a diagram that looks now and then
+        reads the frame of that instant, and no frame is rendered that nothing reads)."""
         super().__init__()
+        self.render_on_demand = render_on_demand
         validate(scenario)
         self.scenario = scenario
         self.arm = spec = arm_spec(scenario.arm)
@@ -103,11 +137,14 @@ class SimStation(Diagram):
         self.plant, self.scene_graph = plant, scene_graph
         add_table(plant, scenario.table)
         self.instances: ArmInstances = add_arm(plant, spec)
-        self.objects = {}
+        self.objects = {}  # instance name -> model instance
+        self.object_models = {p.instance: p.model for p in placements}  # instance name -> model
         for placement in placements:
             instance = add_object(plant, placement.model, placement.instance)
             plant.SetDefaultFloatingBaseBodyPose(object_body(plant, instance), placement.X_WO)
             self.objects[placement.instance] = instance
+        self.kinematic = {name: add_kinematic_model(plant, path, name)
+                          for name, path in (kinematic_models or {}).items()}
         self.wrist_camera = self._wrist_camera_config()
         self.camera_frame = self._add_wrist_camera_frame()
         plant.Finalize()
@@ -120,6 +157,11 @@ class SimStation(Diagram):
         self._add_arm_control(builder, spec, initial_q)
         self._add_gripper_control(builder, spec)
         self._add_cameras(builder)
+        no_faults = builder.AddNamedSystem("no_faults", NoFaults())
+        builder.ExportInput(no_faults.get_input_port(), ports.FAULT_RESET)
+        builder.ExportOutput(no_faults.get_output_port(), ports.FAULT)
+        if self.kinematic:
+            builder.ExportOutput(plant.get_body_poses_output_port(), ports.BODY_POSES)
         if meshcat is not None:
             ApplyVisualizationConfig(scenario.visualization, builder, plant=plant, scene_graph=scene_graph,
                                      meshcat=meshcat, lcm=DrakeLcm(NO_LCM_URL))
@@ -141,21 +183,7 @@ class SimStation(Diagram):
     def _add_arm_control(self, builder, spec: ArmSpec, initial_q):
         plant, dt = self.plant, self.scenario.control_period
         self.control_plant = control_plant = make_control_plant(spec, initial_q)
-        G_control = control_plant.GetFrameByName(self.grasp_frame.name())
-        params = DifferentialInverseKinematicsParameters(7, 7)
-        # The control plant's only moving joints are the arm's 7 (fingers are welded there).
-        joints = [control_plant.get_joint(i) for i in control_plant.GetJointIndices()]
-        joints = [j for j in joints if j.num_velocities() == 1]
-        q_lo = np.array([j.position_lower_limits()[0] for j in joints])
-        q_hi = np.array([j.position_upper_limits()[0] for j in joints])
-        v_max = np.array([j.velocity_upper_limits()[0] for j in joints])
-        params.set_joint_position_limits((q_lo + 0.02, q_hi - 0.02))
-        params.set_joint_velocity_limits((-0.8 * v_max, 0.8 * v_max))
-        params.set_nominal_joint_position(np.asarray(spec.home_q))
-        params.set_joint_centering_gain(0.02 * np.eye(7))
-        diff_ik = builder.AddNamedSystem(
-            "diff_ik", DifferentialInverseKinematicsIntegrator(control_plant, G_control, dt, params)
-        )
+        diff_ik = builder.AddNamedSystem("diff_ik", differential_ik(control_plant, self.grasp_frame.name(), spec, dt))
         target = builder.AddNamedSystem("cartesian_target", CartesianTargetSource(dt))
         ee_pose = builder.AddNamedSystem("ee_pose", FramePose(plant, self.grasp_frame, ports.EE_POSE))
         builder.Connect(plant.get_body_poses_output_port(), ee_pose.get_input_port())
@@ -210,7 +238,8 @@ class SimStation(Diagram):
         self.camera_intrinsics = camera_intrinsics(self.wrist_camera) if self.wrist_camera is not None else None
         for name in self.scenario.cameras:
             config = self.wrist_camera if name == WRIST_CAMERA else camera_named(self.scenario, name)
-            images = add_camera(builder, config, plant, sg)
+            images = add_camera(builder, config, plant, sg,
+                                sampled=not (self.render_on_demand and name == WRIST_CAMERA))
             prefix = "" if name == WRIST_CAMERA else f"{name}_"
             builder.ExportOutput(images.color, prefix + ports.COLOR_IMAGE)
             builder.ExportOutput(images.depth, prefix + ports.DEPTH_IMAGE)
@@ -234,7 +263,7 @@ class SimStation(Diagram):
         plant_context = self.GetMutableSubsystemContext(self.plant, context)
         body = object_body(self.plant, self.objects[instance_name])
         self.plant.SetFreeBodyPose(plant_context, body, X_WO)
-        self.plant.SetFreeBodySpatialVelocity(body, SpatialVelocity.Zero(), plant_context)
+        self.plant.SetFreeBodySpatialVelocity(plant_context, body, SpatialVelocity.Zero())
 
     def object_body(self, instance_name: str):
         return object_body(self.plant, self.objects[instance_name])

@@ -2,9 +2,11 @@
 
 Inputs: `color_image` (ImageRgba8U), `depth_image` (ImageDepth32F, optional: leave it
 unconnected for RGB-only), `prompt_points` (an (N, 2) array of pixels, optional; also
-`exclude_mask` (H, W) bool, optional). Output: `segments` (list[Segment]). Segmentation runs in
-a periodic unrestricted update (and once at initialization) and its result is held in state;
-the output only copies it out.
+`exclude_mask` (H, W) bool, optional; `enabled` (bool, optional: while false nothing is
+segmented and no segments are held, so a view is never read stale; once true, the first frame
+is segmented and held until it goes false again: one segmentation per look). Output: `segments`
+(list[Segment]). Segmentation runs in a periodic unrestricted update (and once at
+initialization) and its result is held in state; the output only copies it out.
 """
 
 from __future__ import annotations
@@ -27,7 +29,9 @@ class SegmenterSystem(LeafSystem):
         self._points = self.DeclareAbstractInputPort("prompt_points", AbstractValue.Make(np.zeros((0, 2))))
         self._exclude = self.DeclareAbstractInputPort(
             "exclude_mask", AbstractValue.Make(np.zeros((0, 0), bool)))
+        self._enabled = self.DeclareAbstractInputPort("enabled", AbstractValue.Make(True))
         self._state = self.DeclareAbstractState(AbstractValue.Make([]))
+        self._looked = self.DeclareAbstractState(AbstractValue.Make(False))  # segmented since enabled
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._update)
         self.DeclareAbstractOutputPort(
@@ -38,6 +42,14 @@ class SegmenterSystem(LeafSystem):
         )
 
     def _update(self, context, state) -> None:
+        gated = self._enabled.HasValue(context)
+        if gated and not self._enabled.Eval(context):
+            if context.get_abstract_state(self._looked).get_value():
+                state.get_mutable_abstract_state(self._state).set_value([])
+                state.get_mutable_abstract_state(self._looked).set_value(False)
+            return
+        if gated and context.get_abstract_state(self._looked).get_value():
+            return
         if not self._color.HasValue(context):
             return
         rgb = self._color.Eval(context).data[:, :, :3]
@@ -56,6 +68,7 @@ class SegmenterSystem(LeafSystem):
             rgb, depth, self.intrinsics if depth is not None else None, points=points,
             exclude_mask=exclude)
         state.get_mutable_abstract_state(self._state).set_value(segments)
+        state.get_mutable_abstract_state(self._looked).set_value(gated)
 
     def _output(self, context, output) -> None:
         output.set_value(list(context.get_abstract_state(self._state).get_value()))

@@ -1,0 +1,178 @@
+"""The imitation method (seed 000, Fig. 1) as ONE Drake Diagram, built once from a scenario and
+simulated for a whole session of learn and pick requests.
+
+    Inbox ─► UtteranceSource ─audio─► SpeechRecognizer ─► CommandInterpreter ─command─┐
+                           └─transcript (text mode) ───────────►┘   ▲ store names    │
+    station color/depth ─► SegmenterSystem ◄─perceive─┐            hotwords loop      ▼
+      (SelfMask: the gripper's own pixels excluded)   │
+                                 └segments─► MatcherSystem ◄─target─ TaskSupervisor ◄─┘
+    station body_poses/camera_pose ─► HandTracker ─hand_landmarks─►  │  ▲ motion_status
+    (registration: the supervisor's Registrar, the store in one transaction)
+                                                 motion_command ─► MotionSystem ─► station
+                                                                   ee_pose_command, gripper_command
+
+In simulation the station carries the simulated person's hand (a kinematic model) and the hand
+tracker is the simulated one (true key points, optional noise); on hardware the tracker is
+MediaPipe on the wrist camera's images. Everything that perceives or decides is a LeafSystem
+reading and writing ports; the world outside (a person speaking, a microphone) only speaks into
+the Inbox.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+from pydrake.systems.framework import Diagram, DiagramBuilder
+
+from graspdiagram.imitation.meshcat_view import MeshcatView, frame_workspace
+from graspdiagram.imitation.motion import MotionConfig, MotionSystem, motion_system_for
+from graspdiagram.imitation.registrar import store_registrar
+from graspdiagram.imitation.supervisor import SupervisorConfig, TaskSupervisor
+from graspdiagram.language.speech_system import CommandInterpreter, SpeechRecognizer
+from graspdiagram.language.utterances import Inbox, UtteranceSource
+from graspdiagram.perception.hands.sim_tracker import SimTrackerConfig
+from graspdiagram.perception.hands.system import MediaPipeHandTrackerSystem, SimHandTrackerSystem
+from graspdiagram.perception.matcher_system import Matcher, MatcherConfig, MatcherSystem
+from graspdiagram.perception.segmentation.system import SegmenterSystem
+from graspdiagram.perception.self_mask import SelfMask, self_depth
+from graspdiagram.scenario import Scenario
+from graspdiagram.station import ports
+from graspdiagram.station.factory import make_station
+from graspdiagram.station.sim_station import camera_in_grasp_frame
+
+HAND_INSTANCE = "person_hand"
+
+
+class Voice(enum.Enum):
+    AUDIO = "audio"  # clips through Whisper (the paper's path)
+    TEXT = "text"  # texts taken as already heard (quick runs, no ASR)
+
+
+@dataclass(frozen=True)
+class ImitationConfig:
+    voice: Voice = Voice.AUDIO
+    supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
+    motion: MotionConfig | None = None  # None: the views cover the scenario's workspace
+    matcher: MatcherConfig = field(default_factory=MatcherConfig)
+    segment_period_s: float = 0.1
+    hand_period_s: float = 0.1
+    tracker: SimTrackerConfig = field(default_factory=SimTrackerConfig)  # simulation only
+
+
+@dataclass
+class Models:
+    """The learned and perceiving parts the diagram wraps (each loaded once by the caller)."""
+
+    store: object  # graspdiagram.store.ObjectStore (or any SupportProvider with name_embeddings)
+    encoder: object  # language.semantic.SentenceEncoder
+    segmenter: object  # a Segmenter (perception/segmentation)
+    cpcvv: object  # learning.cpcvv.match.CPCVVMatcher
+    recognizer: object | None = None  # a Recognizer; needed for Voice.AUDIO
+    hand_tracker: object | None = None  # MediaPipeHandTracker on hardware (None: default)
+
+
+@dataclass
+class ImitationDiagram:
+    """The built diagram and handles on its parts (for sessions, benches and tests)."""
+
+    diagram: Diagram
+    station: Diagram
+    supervisor: TaskSupervisor
+    motion: MotionSystem
+    utterances: UtteranceSource
+    interpreter: CommandInterpreter
+    segmenter: SegmenterSystem
+    matcher: MatcherSystem
+    inbox: Inbox
+    hand_model: str | None  # the simulated person's hand instance (None on hardware)
+
+
+def build_imitation_diagram(scenario: Scenario, models: Models, config: ImitationConfig | None = None,
+                            meshcat=None, hardware: bool = False, hand_model_file: str | None = None) -> ImitationDiagram:
+    """The imitation diagram for the scenario's arm. In simulation `hand_model_file` adds the
+    simulated person's hand (simulated/hand.py's model) and its tracker."""
+    cfg = config or ImitationConfig()
+    if cfg.voice is Voice.AUDIO and models.recognizer is None:
+        raise ValueError("Voice.AUDIO needs models.recognizer")  # a programming error, not a user's
+    builder = DiagramBuilder()
+    with_hand = not hardware and hand_model_file is not None
+    # In simulation the wrist camera renders only when perception reads it: the supervisor looks
+    # now and then, and a frame nothing reads costs as much as one that is read.
+    station = builder.AddNamedSystem("station", make_station(
+        scenario, meshcat, hardware=hardware,
+        kinematic_models={HAND_INSTANCE: hand_model_file} if with_hand else None,
+        render_on_demand=not hardware))
+    intrinsics = station.camera_intrinsics
+
+    inbox = Inbox()
+    utterances = builder.AddNamedSystem("utterances", UtteranceSource(inbox))
+    interpreter = builder.AddNamedSystem("command_interpreter", CommandInterpreter(
+        models.store.name_embeddings, encoder=models.encoder))
+    if cfg.voice is Voice.AUDIO:
+        speech = builder.AddNamedSystem("speech_recognizer", SpeechRecognizer(models.recognizer))
+        builder.Connect(utterances.GetOutputPort("audio"), speech.GetInputPort("audio"))
+        builder.Connect(interpreter.GetOutputPort("known_names"), speech.GetInputPort("hotwords"))
+        builder.Connect(speech.GetOutputPort("transcript"), interpreter.GetInputPort("transcript"))
+    else:
+        builder.Connect(utterances.GetOutputPort("transcript"), interpreter.GetInputPort("transcript"))
+
+    segmenter = builder.AddNamedSystem("segmenter", SegmenterSystem(models.segmenter, intrinsics,
+                                                                    period=cfg.segment_period_s))
+    builder.Connect(station.GetOutputPort(ports.COLOR_IMAGE), segmenter.GetInputPort("color_image"))
+    builder.Connect(station.GetOutputPort(ports.DEPTH_IMAGE), segmenter.GetInputPort("depth_image"))
+    self_mask = builder.AddNamedSystem("self_mask", SelfMask(self_depth(camera_in_grasp_frame(scenario))))
+    builder.Connect(station.GetOutputPort(ports.DEPTH_IMAGE), self_mask.GetInputPort("depth_image"))
+    builder.Connect(self_mask.GetOutputPort("exclude_mask"), segmenter.GetInputPort("exclude_mask"))
+    matcher = builder.AddNamedSystem("matcher", MatcherSystem(Matcher(models.store, models.cpcvv, cfg.matcher)))
+    builder.Connect(segmenter.GetOutputPort("segments"), matcher.GetInputPort("segments"))
+
+    if with_hand:
+        plant = station.plant
+        tracker = SimHandTrackerSystem(plant, station.kinematic[HAND_INSTANCE], intrinsics,
+                                       config=cfg.tracker, period=cfg.hand_period_s)
+        tracker = builder.AddNamedSystem("hand_tracker", tracker)
+        builder.Connect(station.GetOutputPort(ports.BODY_POSES), tracker.GetInputPort("body_poses"))
+        builder.Connect(station.GetOutputPort(ports.CAMERA_POSE), tracker.GetInputPort("camera_pose"))
+    else:
+        tracker = builder.AddNamedSystem("hand_tracker", MediaPipeHandTrackerSystem(
+            intrinsics, tracker=models.hand_tracker, period=cfg.hand_period_s))
+        builder.Connect(station.GetOutputPort(ports.COLOR_IMAGE), tracker.GetInputPort("color_image"))
+        builder.Connect(station.GetOutputPort(ports.DEPTH_IMAGE), tracker.GetInputPort("depth_image"))
+
+    registrar = store_registrar(models.store, encoder=models.encoder, segmenter=models.segmenter)
+    supervisor = builder.AddNamedSystem("supervisor", TaskSupervisor(models.store, registrar, intrinsics,
+                                                                     cfg.supervisor))
+    builder.Connect(interpreter.GetOutputPort("command"), supervisor.GetInputPort("command"))
+    builder.Connect(tracker.GetOutputPort("hand_landmarks"), supervisor.GetInputPort("hand_landmarks"))
+    builder.Connect(segmenter.GetOutputPort("segments"), supervisor.GetInputPort("segments"))
+    builder.Connect(matcher.GetOutputPort("match"), supervisor.GetInputPort("match"))
+    builder.Connect(supervisor.GetOutputPort("target_object"), matcher.GetInputPort("target_object"))
+    builder.Connect(supervisor.GetOutputPort("perceive"), segmenter.GetInputPort("enabled"))
+    for name in (ports.COLOR_IMAGE, ports.DEPTH_IMAGE, ports.CAMERA_POSE):
+        builder.Connect(station.GetOutputPort(name), supervisor.GetInputPort(name))
+
+    motion = builder.AddNamedSystem("motion", motion_system_for(scenario, cfg.motion))
+    builder.Connect(supervisor.GetOutputPort("motion_command"), motion.GetInputPort("motion_command"))
+    builder.Connect(motion.GetOutputPort("motion_status"), supervisor.GetInputPort("motion_status"))
+    builder.Connect(station.GetOutputPort(ports.EE_POSE), motion.GetInputPort(ports.EE_POSE))
+    builder.Connect(station.GetOutputPort(ports.GRIPPER_STATE), motion.GetInputPort(ports.GRIPPER_STATE))
+    builder.Connect(motion.GetOutputPort(ports.EE_POSE_COMMAND), station.GetInputPort(ports.EE_POSE_COMMAND))
+    builder.Connect(motion.GetOutputPort(ports.GRIPPER_COMMAND), station.GetInputPort(ports.GRIPPER_COMMAND))
+
+    if meshcat is not None:
+        view = builder.AddNamedSystem("meshcat_view", MeshcatView(meshcat, intrinsics))
+        for system, port, into in ((supervisor, "state", "state"), (interpreter, "command", "interpretation"),
+                                   (supervisor, "outcome", "outcome"), (matcher, "match", "match"),
+                                   (station, ports.DEPTH_IMAGE, "depth_image"),
+                                   (station, ports.CAMERA_POSE, "camera_pose"),
+                                   (supervisor, "motion_command", "motion_command")):
+            builder.Connect(system.GetOutputPort(port), view.GetInputPort(into))
+        frame_workspace(meshcat)
+    for system, port in ((supervisor, "state"), (supervisor, "outcome"), (supervisor, "request"),
+                         (interpreter, "command"), (utterances, "heard"), (matcher, "match")):
+        builder.ExportOutput(system.GetOutputPort(port), port if port != "command" else "interpretation")
+    diagram = builder.Build()
+    diagram.set_name(f"imitation_{scenario.arm}")
+    return ImitationDiagram(diagram, station, supervisor, motion, utterances, interpreter, segmenter,
+                            matcher, inbox, HAND_INSTANCE if with_hand else None)

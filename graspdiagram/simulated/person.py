@@ -1,0 +1,175 @@
+"""The simulated person of an imitation session: speaks requests, shows an object to the robot,
+pinches it with the hand model where the wrist camera sees it, and tidies the table.
+
+The person is part of the world, not of the robot's diagram: it acts on the simulated world's
+state (the station's plant context: where the hand and the objects are) between simulation
+steps, and speaks into the diagram's Inbox, as a real person would move things and talk.
+
+- Teaching: the object is put down alone near the workspace centre (the others are set aside on
+  the table's far side, out of every view); once the robot waits for the grasp, the hand pinches
+  the object: the pinch comes from the object's card (its reference grasp), or, for any other
+  model, from the object's points above the table seen in the wrist camera's depth image.
+- Tidying: a seeded layout of some objects in the workspace (touching or laid on one another
+  with a given probability), the rest set aside.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.math import SpatialVelocity
+
+from graspdiagram.errors import PerceptionError
+from graspdiagram.geometry import transform_points
+from graspdiagram.scenario import Workspace
+from graspdiagram.simulated.hand import (
+    HandPose,
+    PinchConfig,
+    PinchTarget,
+    default_poser,
+    pinch_target_for_object,
+    pinch_target_from_points,
+    set_hand_pose,
+)
+from graspdiagram.simulated.scenes import Placer, place_objects
+from graspdiagram.simulated.voice import PersonVoice
+from graspdiagram.station import ports
+from graspdiagram.station.objects import object_info
+from graspdiagram.values import CameraIntrinsics
+
+AWAY_X_WH = RigidTransform([0.0, 3.0, 1.0])  # where the hand waits: far from every camera
+
+
+@dataclass(frozen=True)
+class PersonConfig:
+    stands_at: tuple[float, float, float] = (1.2, 0.0, 0.6)  # the hand comes from here (W)
+    pinch: PinchConfig = field(default_factory=PinchConfig)
+    teach_xy_jitter: float = 0.03  # m around the workspace centre where a taught object is put
+    aside_x: tuple[float, float] = (0.88, 1.04)  # the table's far side, out of the arm's views
+    aside_spacing: float = 0.11  # m between set-aside objects along y
+    touch_probability: float = 0.35  # a tidied object pushed against an earlier one
+    stack_probability: float = 0.15  # laid on an earlier one (it settles in simulation)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where the tidied objects lie (instance -> X_WO) and which ones lie on another."""
+
+    poses: dict[str, RigidTransform]
+    stacked: tuple[str, ...] = ()  # resting on another object
+
+
+def aside_poses(instances, config: PersonConfig | None = None) -> dict[str, RigidTransform]:
+    """Two rows on the table's far side, out of the arm's views, one slot per object (also where
+    a session's objects start)."""
+    cfg, names = config or PersonConfig(), sorted(instances)
+    per_row = max(1, int(1.0 / cfg.aside_spacing))
+    poses = {}
+    for i, name in enumerate(names):
+        row, slot = divmod(i, per_row)
+        x = cfg.aside_x[row % 2]
+        y = -0.5 + slot * cfg.aside_spacing + (0.5 * cfg.aside_spacing if row % 2 else 0.0)
+        poses[name] = RigidTransform(RollPitchYaw(0, 0, math.pi / 2), [x, y, 0.002])
+    return poses
+
+
+class SimulatedPerson:
+    """Acts on `station` (a SimStation with the hand as kinematic model `hand_instance`)."""
+
+    def __init__(self, station, hand_instance: str, workspace: Workspace, voice: PersonVoice,
+                 config: PersonConfig | None = None):
+        self.station = station
+        self.voice = voice
+        self.plant = station.plant
+        self.hand = station.kinematic[hand_instance]
+        self.workspace = workspace
+        self.config = config or PersonConfig()
+        self.models = dict(station.object_models)
+        self._order = list(self.models)
+        self._placer = Placer([self.models[n] for n in self._order])  # signed-distance placement
+
+    # -- speaking --------------------------------------------------------------------------
+    def card_name(self, instance: str) -> str:
+        return object_info(self.models[instance]).name
+
+    def spoken_name(self, instance: str) -> str:
+        """What the person calls the object (e.g. "blue marker" for marker_blue)."""
+        return self.voice.name(self.card_name(instance))
+
+    def request(self, intent: str, instance: str, attempt: int = 0):
+        """The words of "learn X" / "pick up X" (attempt k: the k-th way of saying it)."""
+        return self.voice.request(intent, self.card_name(instance), attempt)
+
+    # -- the hand ---------------------------------------------------------------------------
+    def withdraw_hand(self, station_context) -> None:
+        plant_context = self.station.GetMutableSubsystemContext(self.plant, station_context)
+        self._set_hand(plant_context, HandPose(AWAY_X_WH.GetAsMatrix4()))
+
+    def pinch(self, station_context, instance: str,
+              intrinsics: CameraIntrinsics | None = None) -> tuple[HandPose, PinchTarget]:
+        """Poses the hand pinching `instance` where it lies now; returns the pose and the pinch."""
+        X_WO = self.station.object_pose(station_context, instance)
+        model = self.models[instance]
+        tilt = np.asarray(self.config.stands_at, float)
+        if object_info(model).card.reference_grasp is not None:
+            target = pinch_target_for_object(model, X_WO, tilt_toward=tilt, config=self.config.pinch)
+        else:
+            target = pinch_target_from_points(self._seen_points(station_context, intrinsics), tilt_toward=tilt,
+                                              config=self.config.pinch)
+        pose = default_poser().pose_for(target)
+        plant_context = self.station.GetMutableSubsystemContext(self.plant, station_context)
+        self._set_hand(plant_context, pose)
+        return pose, target
+
+    def _set_hand(self, plant_context, pose: HandPose) -> None:
+        set_hand_pose(self.plant, plant_context, self.hand, pose)
+        self.plant.SetVelocities(plant_context, self.hand, np.zeros(self.plant.num_velocities(self.hand)))
+
+    def _seen_points(self, station_context, intrinsics: CameraIntrinsics | None) -> np.ndarray:
+        """Points above the table in the wrist camera's depth image (only the taught object is
+        in view while teaching)."""
+        if intrinsics is None:
+            raise PerceptionError("the simulated person cannot plan a pinch without the wrist camera",
+                                  "give the scenario a wrist camera")
+        depth = self.station.GetOutputPort(ports.DEPTH_IMAGE).Eval(station_context).data[:, :, 0]
+        X_WC = self.station.GetOutputPort(ports.CAMERA_POSE).Eval(station_context).GetAsMatrix4()
+        v, u = np.nonzero(np.isfinite(depth) & (depth > 0))
+        points_W = transform_points(X_WC, intrinsics.backproject(u, v, depth[v, u]))
+        return points_W[points_W[:, 2] > 0.004]
+
+    # -- the objects --------------------------------------------------------------------------
+    def set_aside_poses(self, instances) -> dict[str, RigidTransform]:
+        return aside_poses(instances, self.config)
+
+    def teach_layout(self, instance: str, rng: np.random.Generator) -> Layout:
+        """`instance` alone near the workspace centre, the others set aside."""
+        ws, j = self.workspace, self.config.teach_xy_jitter
+        x = 0.5 * (ws.x[0] + ws.x[1]) + rng.uniform(-j, j)
+        y = 0.5 * (ws.y[0] + ws.y[1]) + rng.uniform(-j, j)
+        yaw = rng.uniform(-math.pi, math.pi)
+        poses = self.set_aside_poses([n for n in self.models if n != instance])
+        poses[instance] = RigidTransform(RollPitchYaw(0, 0, yaw), [x, y, 0.002])
+        return Layout(poses)
+
+    def clutter_layout(self, instances, rng: np.random.Generator) -> Layout:
+        """`instances` in the workspace in the given order, each pushed against an earlier one
+        until they touch, laid onto one, or set down apart (signed-distance placement: nothing
+        interpenetrates); an object that finds no room and the others are set aside."""
+        cfg, ws = self.config, self.workspace
+        self._placer.park_all()
+        indices = [self._order.index(name) for name in instances]
+        placed = place_objects(self._placer, indices, rng, (ws.x[0], ws.x[1], ws.y[0], ws.y[1]),
+                               cfg.touch_probability, cfg.stack_probability)
+        poses = {self._order[i]: self._placer.pose(i) for i in placed}
+        stacked = tuple(n for n, X in poses.items() if X.translation()[2] > 0.005)
+        poses.update(self.set_aside_poses([n for n in self.models if n not in poses]))
+        return Layout(poses, stacked)
+
+    def apply(self, station_context, layout: Layout) -> None:
+        """Puts the objects where the layout says, at rest (they settle in simulation)."""
+        for name, X_WO in layout.poses.items():
+            self.station.set_object_pose(station_context, name, X_WO)
+

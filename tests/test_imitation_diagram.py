@@ -1,0 +1,67 @@
+"""The imitation diagram end to end: built once, the simulated person teaches by voice (a shipped
+espeak-ng clip through Whisper) and demonstration, then asks for the object by voice in clutter;
+the robot lifts it. Plus the refusals that cross the whole diagram."""
+
+import numpy as np
+import pytest
+
+from graspdiagram.imitation.diagram import ImitationConfig, Voice, build_imitation_diagram
+from graspdiagram.imitation.session import ImitationSession, SessionConfig
+from graspdiagram.imitation.supervisor import SupervisorConfig
+from graspdiagram.scenario import Scenario
+from graspdiagram.simulated.hand import PinchTarget, hand_model_path
+from graspdiagram.simulated.person import SimulatedPerson
+from graspdiagram.station import ports
+from graspdiagram.store import ObjectStore
+from graspdiagram.bench.imitation import bench_scenario
+from graspdiagram.commands.imitation import load_models, person_voice
+
+
+def _session(tmp_path, voice: str, objects=("mug", "small_box"), supervisor=SupervisorConfig(),
+             session=SessionConfig()):
+    scenario = bench_scenario(Scenario(arm="gen3"), list(objects))
+    models = load_models(ObjectStore(tmp_path / "objects.db"), voice)
+    config = ImitationConfig(voice=Voice.TEXT if voice == "text" else Voice.AUDIO, supervisor=supervisor)
+    built = build_imitation_diagram(scenario, models, config, hand_model_file=str(hand_model_path()))
+    voice = person_voice(voice)
+    person = SimulatedPerson(built.station, built.hand_model, scenario.placement.workspace, voice)
+    return built, person, ImitationSession(built, scenario, person, session), models.store
+
+
+@pytest.mark.slow
+def test_learn_by_voice_then_pick_in_clutter_lifts_the_object(tmp_path):
+    built, person, session, store = _session(tmp_path, "clips")
+    rng = np.random.default_rng(3)
+    session.arrange(person.teach_layout("mug", rng))
+    learned = session.learn("mug")
+    assert learned.success, learned.message
+    assert store.object_names() == ["mug"]
+    assert [s["step"] for s in learned.steps] == ["observe", "object image", "wait for grasp", "grasp image",
+                                                 "register"]
+    session.arrange(person.clutter_layout(["small_box", "mug"], rng))
+    picked = session.pick("mug")
+    assert picked.success, (picked.result, picked.message)
+    assert picked.picked == "mug" and picked.grip_error_cm < 1.5
+    assert "mug" in picked.heard
+    assert session.output("state") == "idle"  # let go and back to idle
+    mug_z = built.station.object_pose(built.station.GetMyContextFromRoot(session.root), "mug").translation()[2]
+    assert mug_z < 0.03  # put back down
+    # The same diagram goes on: an unknown name is refused with the known names, nothing moves.
+    before = built.station.GetOutputPort(ports.EE_POSE).Eval(built.station.GetMyContextFromRoot(session.root))
+    banana = person.voice.manifest.clips("pick", "banana")[0]  # a name the robot never learned
+    row = session.say(person.voice.manifest.load(banana), source=banana.file)
+    assert row.result == "refused" and "known objects: mug" in row.message
+    after = built.station.GetOutputPort(ports.EE_POSE).Eval(built.station.GetMyContextFromRoot(session.root))
+    assert np.linalg.norm(after.translation() - before.translation()) < 0.005
+
+
+def test_a_learn_with_no_hand_shown_is_refused_and_nothing_stored(tmp_path, monkeypatch):
+    built, person, session, store = _session(tmp_path, "text", objects=("small_box",),
+                                             supervisor=SupervisorConfig(grasp_timeout_s=2.0),
+                                             session=SessionConfig(attempts=1))
+    session.arrange(person.teach_layout("small_box", np.random.default_rng(0)))
+    nowhere = PinchTarget(np.zeros(3), np.zeros(3), np.array([0.0, 0.0, -1.0]))
+    monkeypatch.setattr(person, "pinch", lambda *a, **k: (None, nowhere))  # never shows the grasp
+    row = session.learn("small_box")
+    assert row.result == "refused" and "no hand seen" in row.message
+    assert store.object_names() == []
