@@ -13,7 +13,7 @@ import argparse
 import importlib
 import sys
 
-from graspdiagram.errors import GraspDiagramError
+from graspdiagram.errors import run_command
 
 COMMAND_MODULES = [
     "graspdiagram.commands.station",  # sim, bench station
@@ -44,18 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except GraspDiagramError as err:
-        print(f"error: {err.problem}", file=sys.stderr)
-        if err.fix:
-            print(f"  fix: {err.fix}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    args = build_parser().parse_args(argv)
+    return run_command(lambda: args.func(args))
 
 
 if __name__ == "__main__":

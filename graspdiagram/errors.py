@@ -7,6 +7,9 @@ exits with status 2; library callers can catch the subclasses.
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Callable
+
 
 class GraspDiagramError(Exception):
     """A user-facing error: `problem` says what is wrong, `fix` says what to do about it."""
@@ -43,3 +46,18 @@ class PerceptionError(GraspDiagramError):
 
 class DriverError(GraspDiagramError):
     """A hardware driver stopped answering or refused a command."""
+
+
+def run_command(func: Callable[[], int | None]) -> int:
+    """Runs a command-line job: a GraspDiagramError prints `error:` and `fix:` and gives exit
+    status 2, an interrupt 130 (the graspdiagram CLI and the stand-alone driver entry point)."""
+    try:
+        return int(func() or 0)
+    except GraspDiagramError as err:
+        print(f"error: {err.problem}", file=sys.stderr)
+        if err.fix:
+            print(f"  fix: {err.fix}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from graspdiagram.imitation.grasp_transfer import GraspTransferConfig, plan_grasp
+from graspdiagram.geometry import frame_from_axes
+from graspdiagram.imitation.grasp_transfer import GraspTransferConfig, limit_tilt, plan_grasp
 from tests.box_scenes import (
     HAMMER,
     INTRINSICS,
@@ -88,3 +89,28 @@ def test_the_fingers_open_only_as_wide_as_the_object_is_across_plus_a_clearance(
     narrow = learned_hammer(X_WO, camera_above((0.45, 0.0), 0.6), X_OtrueG, width=0.04)
     plan = _find(narrow, object_pose(0.5, 0.05, 1.0), camera_above((0.5, 0.05), 0.7))
     assert plan.approach_width == pytest.approx(0.04)  # never wider than the taught grasp
+
+
+def test_a_grasp_a_few_millimetres_too_low_is_raised_clear_of_the_table():
+    X_WO = object_pose(0.45, 0.0, 0.3)
+    # G 0.014 m up: the fingertips (0.012 past G) end 2 mm up, 3 mm under the 5 mm margin
+    low = learned_hammer(X_WO, camera_above((0.45, 0.0), 0.6), top_grasp(-0.03, 0.014))
+    plan = _find(low, object_pose(0.5, 0.1, 1.0), camera_above((0.5, 0.1), 0.7))
+    assert plan.ok, plan.reason
+    assert plan.details["raised_m"] == pytest.approx(0.003, abs=0.0015)
+    assert plan.details["lowest_fingertip_z"] == pytest.approx(GraspTransferConfig().table_margin)
+    assert plan.X_WPregrasp[2, 3] == pytest.approx(plan.X_WG[2, 3] + 0.10, abs=1e-6)
+
+
+def test_a_leaning_approach_is_turned_upright_about_the_closing_axis():
+    lean = np.radians(25.0)
+    y = np.array([0.0, 1.0, 0.0])
+    z = np.array([np.sin(lean), 0.0, -np.cos(lean)])  # leaning 25 deg toward +x
+    X = frame_from_axes(np.cross(y, z), y, z, np.array([0.5, 0.0, 0.03]))
+    upright = limit_tilt(X, 0.0)
+    assert np.allclose(upright[:3, 2], [0, 0, -1]) and np.allclose(upright[:3, 1], y)
+    assert np.allclose(upright[:3, 3], X[:3, 3])
+    ten = limit_tilt(X, 10.0)
+    assert np.degrees(np.arccos(-ten[2, 2])) == pytest.approx(10.0) and ten[0, 2] > 0  # same side
+    assert np.allclose(limit_tilt(X, None), X) and np.allclose(limit_tilt(X, 30.0), X)
+    assert np.allclose(ten[:3, :3] @ ten[:3, :3].T, np.eye(3))

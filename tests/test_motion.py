@@ -299,7 +299,8 @@ def test_views_follow_the_scenario_workspace():
     assert MotionConfig.over(Workspace()) == MotionConfig()  # the defaults suit the default scenario
 
 
-def test_release_after_a_lift_lowers_opens_and_rises():
+def _holding() -> Rig:
+    """A rig whose grasp has lifted an object and holds it."""
     X_WG = RigidTransform(HOME.rotation(), [0.5, 0.0, 0.03])
     rig = Rig()
     rig.send(Motion.GRASP, plan=_plan(X_WG))
@@ -308,6 +309,11 @@ def test_release_after_a_lift_lowers_opens_and_rises():
     _grasp_until(rig, "hold")
     rig.run(MotionConfig().hold_s + 0.1)
     assert rig.status().done and rig.status().ok
+    return rig
+
+
+def test_release_after_a_lift_lowers_opens_and_rises():
+    rig = _holding()
     held_at = rig.pose_command().translation().copy()
     cmd = rig.send(Motion.RELEASE)
     rig.run(0.04)
@@ -336,13 +342,7 @@ def test_release_without_a_lift_opens_where_it_is():
 
 
 def test_release_opens_where_lowering_stops_short():
-    X_WG = RigidTransform(HOME.rotation(), [0.5, 0.0, 0.03])
-    rig = Rig()
-    rig.send(Motion.GRASP, plan=_plan(X_WG))
-    _grasp_until(rig, "close")
-    rig.gripper = [OBJECT_WIDTH, 0.0, 30.0]
-    _grasp_until(rig, "hold")
-    rig.run(MotionConfig().hold_s + 0.1)
+    rig = _holding()
     rig.send(Motion.RELEASE)
     rig.run(MotionConfig().lower_s - 0.2, ideal_arm=False)  # the held object rests on something
     assert rig.status().phase == "lower"

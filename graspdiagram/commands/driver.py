@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 from graspdiagram.commands.options import check_range
-from graspdiagram.errors import GraspDiagramError
+from graspdiagram.errors import run_command
 
 PANDA_BACKEND_NAMES = ["franky", "pylibfranka", "panda-python"]
 RUN_HELP = "seconds to run (default: until interrupted)"
@@ -168,13 +168,7 @@ def main(argv: list[str] | None = None) -> int:
                                      description="the driver bridges, without the other commands' dependencies")
     register(parser.add_subparsers(dest="command", required=True, metavar="COMMAND"), None)
     args = parser.parse_args(["driver", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return int(args.func(args) or 0)
-    except GraspDiagramError as err:
-        print(f"error: {err.problem}", file=sys.stderr)
-        if err.fix:
-            print(f"  fix: {err.fix}", file=sys.stderr)
-        return 2
+    return run_command(lambda: args.func(args))
 
 
 if __name__ == "__main__":

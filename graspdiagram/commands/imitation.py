@@ -90,7 +90,6 @@ def _chosen(args):
 
 
 def run_bench_imitation(args: argparse.Namespace) -> int:
-    import dataclasses
     import tempfile
 
     from graspdiagram.bench.imitation import ImitationBenchConfig, run_imitation_bench
@@ -144,7 +143,6 @@ def format_summary(report: dict) -> str:
 def run_imitation_demo(args: argparse.Namespace) -> int:
     """`graspdiagram demo --method imitation`: the DemoScript in one imitation diagram, meshcat
     unless --headless; a fresh object store unless --store names one."""
-    import dataclasses
     import tempfile
 
     from graspdiagram.bench.imitation import bench_scenario
@@ -178,7 +176,7 @@ def run_imitation_demo(args: argparse.Namespace) -> int:
                                         hand_model_file=str(hand_model_path()))
         person = SimulatedPerson(built.station, built.hand_model, scenario.placement.workspace, voice)
         session = ImitationSession(built, scenario, person, watched=meshcat is not None)
-        rows = run_demo_script(session, person, dataclasses.replace(script), out.say)
+        rows = run_demo_script(session, person, script, out.say)
     out.say(results_table(rows))
     picks = [r for r in rows if r.intent == "pick"]
     out.write({"method": "imitation", "arm": scenario.arm, "voice": args.voice,

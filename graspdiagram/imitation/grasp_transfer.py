@@ -16,7 +16,7 @@ off along the stored grasp's approach axis -Z_G: the approach the person's hand 
 
 A plan the arm cannot carry out is refused with a reason (a GraspPlan with ok False, not an
 exception): G or the pre-grasp out of the arm's reach (distance from the arm's base), or a
-fingertip below the table top plus a margin.
+fingertip below the table top plus a margin by more than `max_raise` (less is raised clear).
 """
 
 from __future__ import annotations
@@ -49,6 +49,13 @@ class GraspTransferConfig:
     # neighbours; never wider than the stored grasp's width.
     approach_clearance: float = 0.012
     finger_band: float = 0.02  # how far along +X_G from G the fingers (and so that width) reach
+    # A person pinches a flat object lower than a gripper may: fingertips that would go at most
+    # this far below the table top plus margin raise the grasp by that much; deeper is refused.
+    max_raise: float = 0.008
+    # The person's wrist leans toward where they stand; the gripper need not: an approach
+    # leaning more than this from straight down is turned upright about the closing axis
+    # (None keeps the demonstrated lean). Chosen on the dev set (docs/results).
+    max_tilt_deg: float | None = 0.0
 
 
 @dataclass
@@ -132,6 +139,29 @@ def found_object_frame(obj: LearnedObject, segment: Segment, depth: np.ndarray,
     return frame_from_axes(x, np.cross(UP_W, x), UP_W, centroid)
 
 
+def limit_tilt(X_WG: np.ndarray, max_tilt_deg: float | None) -> np.ndarray:
+    """G turned about its closing axis +Y_G (kept, made horizontal) so that its approach +Z_G
+    leans at most `max_tilt_deg` from straight down; the origin stays."""
+    if max_tilt_deg is None:
+        return X_WG
+    down = -UP_W
+    z = X_WG[:3, 2]
+    tilt = np.degrees(np.arccos(np.clip(z @ down, -1.0, 1.0)))
+    if tilt <= max_tilt_deg:
+        return X_WG
+    y = X_WG[:3, 1] - (X_WG[:3, 1] @ UP_W) * UP_W
+    y /= np.linalg.norm(y)
+    x_down = np.cross(y, down)  # the upright grasp with this closing axis
+    # lean back toward the demonstrated approach by the allowed angle, about the closing axis
+    lean = z - (z @ y) * y
+    lean /= np.linalg.norm(lean)
+    t = np.radians(max_tilt_deg)
+    side = np.sign(lean @ x_down) or 1.0
+    z_new = np.cos(t) * down + side * np.sin(t) * x_down
+    x_new = np.cross(y, z_new)
+    return frame_from_axes(x_new, y, z_new, X_WG[:3, 3])
+
+
 def fingertips_W(X_WG: np.ndarray, width: float, config: GraspTransferConfig) -> np.ndarray:
     """The four outer corners of the two fingertips (4, 3), the gripper open at `width`."""
     y, z, o = X_WG[:3, 1], X_WG[:3, 2], X_WG[:3, 3]
@@ -150,7 +180,7 @@ def plan_grasp(obj: LearnedObject, segment: Segment, depth: np.ndarray, intrinsi
     X_WC = X_WC.GetAsMatrix4() if hasattr(X_WC, "GetAsMatrix4") else np.asarray(X_WC, float)
     try:
         X_WO = found_object_frame(obj, segment, depth, intrinsics, X_WC, rotation)
-        X_WG = transfer_grasp(obj.grasp, X_WO)
+        X_WG = limit_tilt(transfer_grasp(obj.grasp, X_WO), cfg.max_tilt_deg)
     except PerceptionError as err:
         return _refuse(f"{err.problem} ({err.fix})" if err.fix else err.problem)
     back = np.eye(4)
@@ -171,6 +201,13 @@ def plan_grasp(obj: LearnedObject, segment: Segment, depth: np.ndarray, intrinsi
             return _refuse(f"{label} at {where} is {r:.2f} m from the arm's base, closer than "
                            f"{cfg.min_reach:.2f} m; move {obj.name!r} away from the robot", **details)
     floor = cfg.table_z + cfg.table_margin
+    if floor - cfg.max_raise <= lowest < floor:
+        raise_by = floor - lowest
+        X_WG, X_WPre = X_WG.copy(), X_WPre.copy()
+        X_WG[2, 3] += raise_by
+        X_WPre[2, 3] += raise_by
+        details.update(raised_m=raise_by, lowest_fingertip_z=floor)
+        lowest = floor
     if lowest < floor:
         return _refuse(f"the fingers would go {1000 * (floor - lowest):.1f} mm into the table (lowest "
                        f"fingertip at z = {1000 * lowest:.1f} mm, table top + margin at "

@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.multibody.math import SpatialVelocity
 
 from graspdiagram.errors import PerceptionError
 from graspdiagram.geometry import transform_points
@@ -50,7 +49,10 @@ class PersonConfig:
     teach_xy_jitter: float = 0.03  # m around the workspace centre where a taught object is put
     aside_x: tuple[float, float] = (0.88, 1.04)  # the table's far side, out of the arm's views
     aside_spacing: float = 0.11  # m between set-aside objects along y
-    touch_probability: float = 0.35  # a tidied object pushed against an earlier one
+    touch_probability: float = 0.35  # a tidied object pushed against an earlier one ...
+    # ... and left this far from it (m): side by side with the room a finger needs (pressed
+    # together, neither can be grasped from above across that side; see docs/results)
+    push_gap: tuple[float, float] = (0.012, 0.025)
     stack_probability: float = 0.15  # laid on an earlier one (it settles in simulation)
 
 
@@ -162,7 +164,7 @@ class SimulatedPerson:
         self._placer.park_all()
         indices = [self._order.index(name) for name in instances]
         placed = place_objects(self._placer, indices, rng, (ws.x[0], ws.x[1], ws.y[0], ws.y[1]),
-                               cfg.touch_probability, cfg.stack_probability)
+                               cfg.touch_probability, cfg.stack_probability, cfg.push_gap)
         poses = {self._order[i]: self._placer.pose(i) for i in placed}
         stacked = tuple(n for n, X in poses.items() if X.translation()[2] > 0.005)
         poses.update(self.set_aside_poses([n for n in self.models if n not in poses]))

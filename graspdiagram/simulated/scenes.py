@@ -142,10 +142,11 @@ def generate_clutter_scene(
 
 def place_objects(placer: "Placer", indices: Sequence[int], rng: np.random.Generator,
                   region: tuple[float, float, float, float], touch_probability: float,
-                  stack_probability: float) -> list[int]:
+                  stack_probability: float, push_gap: tuple[float, float] = (0.0, 0.0)) -> list[int]:
     """Places the placer's objects `indices` in turn: each pushed against an earlier one until
-    they touch, laid onto one, or set down apart in `region` (x0, x1, y0, y1), by `rng`.
-    Returns the indices placed (an object that finds no room stays parked)."""
+    they touch (then back by a gap drawn from `push_gap`), laid onto one, or set down apart in
+    `region` (x0, x1, y0, y1), by `rng`. Returns the indices placed (an object that finds no
+    room stays parked)."""
     x0, x1, y0, y1 = region
     placed: list[int] = []
     for i in indices:
@@ -153,8 +154,9 @@ def place_objects(placer: "Placer", indices: Sequence[int], rng: np.random.Gener
         mode = rng.uniform()
         ok = False
         if placed and mode < touch_probability:
-            ok = placer.push_against(i, placed[int(rng.integers(len(placed)))], yaw,
-                                     rng.uniform(-math.pi, math.pi), placed)
+            j, heading = placed[int(rng.integers(len(placed)))], rng.uniform(-math.pi, math.pi)
+            gap = rng.uniform(*push_gap) if push_gap[1] > 0 else 0.0
+            ok = placer.push_against(i, j, yaw, heading, placed, gap)
         elif placed and mode < touch_probability + stack_probability:
             j = placed[int(rng.integers(len(placed)))]
             offset = rng.normal(0.0, 0.02, 2)
@@ -284,8 +286,10 @@ class Placer:
         self._set(i, 0.0, np.array([self.PARK + i, self.PARK, 0.0]))
         return False
 
-    def push_against(self, i: int, j: int, yaw: float, heading: float, placed: Sequence[int]) -> bool:
-        """Slides object i toward object j along `heading` until it touches something."""
+    def push_against(self, i: int, j: int, yaw: float, heading: float, placed: Sequence[int],
+                     gap: float = 0.0) -> bool:
+        """Slides object i toward object j along `heading` until it touches something, then
+        back by `gap` (where that spot is free too)."""
         c = self.pose(j).translation()[:2]
         direction = np.array([math.cos(heading), math.sin(heading)])
         good, bad = None, None
@@ -307,6 +311,10 @@ class Placer:
                 good = mid
             else:
                 bad = mid
+        if gap > 0.0:
+            self._rest_on_table(i, yaw, c + (good + gap) * direction)
+            if self._distances(i, placed)[1] > 0.0:
+                return True
         self._rest_on_table(i, yaw, c + good * direction)
         return True
 
