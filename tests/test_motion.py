@@ -148,7 +148,7 @@ def test_grasp_goes_pregrasp_grasp_close_lift_hold_and_reports_held():
     _grasp_until(rig, "descend")
     _grasp_until(rig, "close")
     assert _same(rig.pose_command(), X_WG, 1e-6)
-    assert rig.gripper_command()[0] == pytest.approx(PLAN_WIDTH - MotionConfig().squeeze)
+    assert rig.gripper_command()[0] == pytest.approx(0.0)  # all the way, force-limited
     assert rig.gripper_command()[1] == pytest.approx(MotionConfig().force)
     rig.gripper = [OBJECT_WIDTH, 0.0, 30.0]  # the fingers stop on the object
     _grasp_until(rig, "lift")
@@ -165,7 +165,7 @@ def test_grasp_closing_on_nothing_fails_with_the_reason():
     rig = Rig()
     rig.send(Motion.GRASP, plan=_plan(X_WG))
     _grasp_until(rig, "close")
-    rig.gripper = [PLAN_WIDTH - MotionConfig().squeeze, 0.0, 0.0]  # closed all the way it was told
+    rig.gripper = [0.001, 0.0, 0.0]  # closed all the way
     rig.run(2.0)
     status = rig.status()
     assert status.done and not status.ok and "closed on nothing" in status.reason
@@ -179,7 +179,7 @@ def test_an_object_dropped_while_holding_fails():
     _grasp_until(rig, "close")
     rig.gripper = [OBJECT_WIDTH, 0.0, 30.0]
     _grasp_until(rig, "hold")
-    rig.gripper = [PLAN_WIDTH - MotionConfig().squeeze, 0.0, 0.0]  # the fingers met
+    rig.gripper = [0.001, 0.0, 0.0]  # the fingers met
     rig.run(0.1)
     assert rig.status().done and not rig.status().ok and "slipped" in rig.status().reason
 

@@ -69,6 +69,7 @@ class GraspPlan:
     X_WO: np.ndarray | None = None  # the object frame rebuilt for the found segment
     width: float = 0.0  # the stored grasp's opening width (metres)
     approach_width: float = 0.0  # how wide to open on the way in (0: the gripper's widest)
+    object_width: float = 0.0  # the found object's width across the closing axis, from depth (0: unknown)
     details: dict = field(default_factory=dict)  # reach, lowest fingertip z, yaw
 
 
@@ -215,7 +216,7 @@ def plan_grasp(obj: LearnedObject, segment: Segment, depth: np.ndarray, intrinsi
     across = width_across(segment, depth, intrinsics, X_WC, X_WG, cfg.finger_band)
     details["width_across_m"] = across
     approach = min(float(obj.grasp.width), across + 2 * cfg.approach_clearance) if across > 0 else 0.0
-    return GraspPlan(True, "", X_WG, X_WPre, X_WO, float(obj.grasp.width), approach, details)
+    return GraspPlan(True, "", X_WG, X_WPre, X_WO, float(obj.grasp.width), approach, across, details)
 
 
 def width_across(segment: Segment, depth: np.ndarray, intrinsics: CameraIntrinsics, X_WC: np.ndarray,

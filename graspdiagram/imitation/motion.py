@@ -5,8 +5,7 @@ pose and gripper commands, and a MotionStatus comes back (seed 000, Fig. 1: "mot
     OBSERVE  the observe pose: the wrist camera looking straight down on the workspace centre
     SCAN i   scan pose i (1..N) of the config: the camera looking down on one part of the workspace
     GRASP    pre-grasp (the plan's approach pose, the gripper open to the plan's approach width)
-             -> grasp pose -> close to the plan's width less
-             a squeeze, with force -> lift -> hold; done and ok when lifted and held with the
+             -> grasp pose -> close all the way with a force limit -> lift -> hold; done and ok when lifted and held with the
              gripper stopped short of its commanded width (an object between the fingers), done
              and not ok with the reason otherwise (a pose not reached in time, closed on nothing,
              dropped, no plan)
@@ -73,17 +72,15 @@ class MotionConfig:
     move_timeout_s: float = 10.0  # one pose not reached within this: done, not ok
     # The grasp.
     open_width: float | None = None  # approach with the gripper this wide (None: the arm's widest)
-    # Close to the plan's width less `squeeze` (m), so the fingers press the object. A taught
-    # plan's width is the person's fingertip distance plus a 0.02 m margin
-    # (registration/grasp_from_hand.py), wider than the object by the margin and the fingers'
-    # own thickness: the squeeze must exceed both.
-    squeeze: float = 0.055
+    # Close all the way, force-limited, as a parallel gripper grasps: the fingers stop on the
+    # object wherever it is, so neither the taught width's margin nor a width measured from
+    # depth (a top view misjudges the width where the pads are) can stop them short of it.
+    close_width: float = 0.0
     force: float = 40.0  # N
     close_min_s: float = 0.4  # closing takes at least this long ...
     close_max_s: float = 2.5  # ... and at most this long (fingers still moving: go on anyway)
-    # Free fingers slow down as they near the commanded width (the servo's PD); an object stops
-    # them short of it at once. Stopped (slower than `still_rate`, m/s) within `empty_margin` (m)
-    # of the commanded width: nothing in between.
+    # Stopped (slower than `still_rate`, m/s) within `empty_margin` (m) of the commanded width:
+    # nothing in between (the thinnest shipped object, a screw, is 4 mm across).
     still_rate: float = 0.003
     empty_margin: float = 0.003
     lift: float = 0.10  # m, straight up from the grasp pose
@@ -209,7 +206,7 @@ class MotionSystem(LeafSystem):
         X_WPre = RigidTransform(np.asarray(plan.X_WPregrasp, float)).multiply(turn)
         goals = (("descend", flipped), ("close", flipped), ("lift", offset_along_world_z(flipped, self.config.lift)),
                  ("hold", offset_along_world_z(flipped, self.config.lift)))
-        close_width = max(0.0, min(plan.width, self.max_width) - self.config.squeeze)
+        close_width = self.config.close_width
         opening = min(plan.approach_width, self.open_width) if plan.approach_width > 0 else self.open_width
         base = replace(base, gripper=(opening, self.config.force), close_width=close_width)
         return replace(self._go(base, "approach", X_WPre, t), goals=goals)

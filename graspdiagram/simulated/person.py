@@ -22,13 +22,14 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 
 from graspdiagram.errors import PerceptionError
-from graspdiagram.geometry import transform_points
+from graspdiagram.geometry import inverse, transform_points
 from graspdiagram.scenario import Workspace
 from graspdiagram.simulated.hand import (
     HandPose,
     PinchConfig,
     PinchTarget,
     default_poser,
+    hand_keypoints_W,
     pinch_target_for_object,
     pinch_target_from_points,
     set_hand_pose,
@@ -112,19 +113,42 @@ class SimulatedPerson:
 
     def pinch(self, station_context, instance: str,
               intrinsics: CameraIntrinsics | None = None) -> tuple[HandPose, PinchTarget]:
-        """Poses the hand pinching `instance` where it lies now; returns the pose and the pinch."""
+        """Poses the hand pinching `instance` where it lies now; returns the pose and the pinch.
+        The hand comes from where the person stands; where the wrist camera would not see the
+        whole hand from there, the person reaches round from another side (as a person would,
+        to show the grasp)."""
         X_WO = self.station.object_pose(station_context, instance)
         model = self.models[instance]
-        tilt = np.asarray(self.config.stands_at, float)
-        if object_info(model).card.reference_grasp is not None:
-            target = pinch_target_for_object(model, X_WO, tilt_toward=tilt, config=self.config.pinch)
-        else:
-            target = pinch_target_from_points(self._seen_points(station_context, intrinsics), tilt_toward=tilt,
-                                              config=self.config.pinch)
-        pose = default_poser().pose_for(target)
+        centre = X_WO.translation()
+        stands = np.asarray(self.config.stands_at, float)
         plant_context = self.station.GetMutableSubsystemContext(self.plant, station_context)
-        self._set_hand(plant_context, pose)
-        return pose, target
+        points = None if object_info(model).card.reference_grasp is not None else \
+            self._seen_points(station_context, intrinsics)
+        first = None
+        for quarter in range(4):  # the side the person stands at, then round the object
+            turn = RollPitchYaw(0, 0, quarter * math.pi / 2).ToRotationMatrix().matrix()
+            tilt = centre + turn @ (stands - centre)
+            if points is None:
+                target = pinch_target_for_object(model, X_WO, tilt_toward=tilt, config=self.config.pinch)
+            else:
+                target = pinch_target_from_points(points, tilt_toward=tilt, config=self.config.pinch)
+            pose = default_poser().pose_for(target)
+            self._set_hand(plant_context, pose)
+            first = first or (pose, target)
+            if intrinsics is None or self._hand_in_view(station_context, plant_context, intrinsics):
+                return pose, target
+        self._set_hand(plant_context, first[0])
+        return first
+
+    def _hand_in_view(self, station_context, plant_context, intrinsics: CameraIntrinsics) -> bool:
+        X_WC = self.station.GetOutputPort(ports.CAMERA_POSE).Eval(station_context).GetAsMatrix4()
+        points_C = transform_points(inverse(X_WC), hand_keypoints_W(self.plant, plant_context, self.hand))
+        if (points_C[:, 2] <= 0).any():
+            return False
+        uv = intrinsics.project(points_C)
+        margin = 8
+        return bool(((uv[:, 0] >= margin) & (uv[:, 0] < intrinsics.width - margin)
+                     & (uv[:, 1] >= margin) & (uv[:, 1] < intrinsics.height - margin)).all())
 
     def _set_hand(self, plant_context, pose: HandPose) -> None:
         set_hand_pose(self.plant, plant_context, self.hand, pose)
