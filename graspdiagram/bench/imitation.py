@@ -28,7 +28,7 @@ from graspdiagram.bench.common import machine_info, median
 from graspdiagram.bench.sets import Chosen, imitation_sets
 from graspdiagram.imitation.diagram import ImitationConfig, Models, Voice, build_imitation_diagram
 from graspdiagram.imitation.session import ImitationSession, RequestRow, SessionConfig
-from graspdiagram.scenario import ObjectPlacement, Pose, Scenario
+from graspdiagram.scenario import ObjectPlacement, Pose, Scenario, TableConfig
 from graspdiagram.simulated.hand import hand_model_path
 from graspdiagram.simulated.person import PersonConfig, SimulatedPerson, aside_poses
 from graspdiagram.simulated.voice import PersonVoice, VoiceMode
@@ -73,16 +73,22 @@ def _instances(models: list[str]) -> list[str]:
     return [object_info(m).name for m in models]
 
 
+# Room for the objects set aside beyond the arm's views (simulated/person.py's aside lanes).
+BENCH_TABLE = TableConfig(size=[1.6, 1.8, 0.05], center_xy=[0.45, 0.0])
+
+
 def bench_scenario(base: Scenario, models: list[str]) -> Scenario:
-    """The base scenario's arm, table and Drake configs with the objects set aside at the start."""
+    """The base scenario's arm and Drake configs with a table large enough to set the objects
+    aside on, where they start."""
     names = _instances(models)
-    aside = aside_poses(names)
+    table = dataclasses.replace(base.table, size=BENCH_TABLE.size, center_xy=BENCH_TABLE.center_xy)
+    aside = aside_poses(dict(zip(names, models)))
     placements = []
     for model, name in zip(models, names):
         X = aside[name]
         rpy = np.degrees(X.rotation().ToRollPitchYaw().vector()).tolist()
         placements.append(ObjectPlacement(model, name, Pose(X.translation().tolist(), rpy)))
-    return dataclasses.replace(base, objects=placements)
+    return dataclasses.replace(base, objects=placements, table=table)
 
 
 def _voice(config: ImitationBenchConfig, manifest, synthesize) -> PersonVoice:
@@ -114,8 +120,11 @@ def run_imitation_bench(base: Scenario, chosen: Chosen, learned: int, models: Mo
     rows: list[dict] = []
     bar = tqdm(total=len(teach) + len(chosen.seeds), desc=f"imitation {base.arm}", disable=not progress)
     known: list[str] = []
+    diverged = []
     for instance in teach:
-        session.arrange(person.teach_layout(instance, rng))
+        why = session.arrange(person.teach_layout(instance, rng))
+        if why:
+            diverged.append({"teaching": instance, "why": why})
         before = segmenter.seconds
         row = session.learn(instance)
         rows.append({**row.as_dict(), "seed": None, "learn_seconds": _learn_seconds(row),
@@ -135,7 +144,11 @@ def run_imitation_bench(base: Scenario, chosen: Chosen, learned: int, models: Mo
         on_table = picked + [target]
         trial_rng.shuffle(on_table)
         layout = person.clutter_layout(on_table, trial_rng)
-        session.arrange(layout)
+        why = session.arrange(layout)
+        if why:  # the person's tidying, not the robot, failed: no trial (counted apart)
+            diverged.append({"seed": seed, "why": why})
+            bar.update()
+            continue
         before = segmenter.seconds + cpcvv.seconds
         row = session.pick(target)
         locate = segmenter.seconds + cpcvv.seconds - before
@@ -144,6 +157,7 @@ def run_imitation_bench(base: Scenario, chosen: Chosen, learned: int, models: Mo
         bar.update()
     bar.close()
     report = summarize(rows, base.arm, chosen, learned, config)
+    report["layouts_diverged"] = diverged
     report.update(build_seconds=build_s, trials_wall_seconds=time.perf_counter() - wall_trials,
                   machine=machine_info(), load_average=os.getloadavg())
     if plot is not None:

@@ -100,10 +100,26 @@ class ImitationSession:
         while self.time < end - 1e-9:
             self._advance(min(self.config.step_s, end - self.time))
 
-    def arrange(self, layout: Layout) -> None:
-        """The person moves the objects (the robot idle), then they settle."""
-        self.person.apply(self._station_context(), layout)
-        self.settle()
+    def arrange(self, layout: Layout) -> str:
+        """The person moves the objects (the robot idle), then they settle. Returns "" or, where
+        the simulation diverged while they settled, why (the world is then as it was before)."""
+        saved = self.root.Clone()
+        try:
+            self.person.apply(self._station_context(), layout)
+            self.settle()
+        except RuntimeError as err:
+            return self._restore(saved, err)
+        return ""
+
+    def _restore(self, saved, err: RuntimeError) -> str:
+        """Puts the world back as it was (a diverged contact simulation cannot go on)."""
+        why = str(err).strip().splitlines()[-1][-160:]
+        LOG.warning("the simulation diverged (%s): back to t=%.2f", why, saved.get_time())
+        self.root.SetTimeStateAndParametersFrom(saved)
+        while self.built.inbox.take() is not None:
+            pass
+        self.simulator.Initialize()
+        return f"the simulation diverged ({why})"
 
     # -- requests ---------------------------------------------------------------------------
     def learn(self, instance: str) -> RequestRow:
@@ -122,11 +138,17 @@ class ImitationSession:
         X_WO_taught = self.station.object_pose(self._station_context(), instance)
         wall0, sim0 = time.perf_counter(), self.time
         outcome = None
-        for attempt in range(self.config.attempts):
-            row.attempts = attempt + 1
-            outcome = self._one_attempt(row, intent, instance, attempt, heights, X_WO_taught, wall0, sim0)
-            if outcome is None or outcome.result is not Result.REFUSED:
-                break
+        saved = self.root.Clone()
+        try:
+            for attempt in range(self.config.attempts):
+                row.attempts = attempt + 1
+                outcome = self._one_attempt(row, intent, instance, attempt, heights, X_WO_taught, wall0, sim0)
+                if outcome is None or outcome.result is not Result.REFUSED:
+                    break
+        except RuntimeError as err:
+            row.result, row.message = Result.FAILED.value, self._restore(saved, err)
+            row.picked = None
+            return row
         self.person.withdraw_hand(self._station_context())
         if outcome is None:
             row.result = Result.FAILED.value

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from graspdiagram.errors import PerceptionError
+from graspdiagram.errors import GraspDiagramError, PerceptionError
 from graspdiagram.geometry import inverse, transform_points
 from graspdiagram.scenario import Workspace
 from graspdiagram.simulated.hand import (
@@ -48,8 +48,11 @@ class PersonConfig:
     stands_at: tuple[float, float, float] = (1.2, 0.0, 0.6)  # the hand comes from here (W)
     pinch: PinchConfig = field(default_factory=PinchConfig)
     teach_xy_jitter: float = 0.03  # m around the workspace centre where a taught object is put
-    aside_x: tuple[float, float] = (0.88, 1.04)  # the table's far side, out of the arm's views
-    aside_spacing: float = 0.11  # m between set-aside objects along y
+    # Where objects wait: lanes along y on the table's far side, out of the arm's views (the
+    # views reach x = 0.72 m); the table must reach past the last lane (bench_scenario's does).
+    aside_lanes_x: tuple[float, ...] = (0.93, 1.12)
+    aside_y: tuple[float, float] = (-0.85, 0.85)
+    aside_gap: float = 0.015  # m between the footprints of objects set aside
     touch_probability: float = 0.35  # a tidied object pushed against an earlier one ...
     # ... and left this far from it (m): side by side with the room a finger needs (pressed
     # together, neither can be grasped from above across that side; see docs/results)
@@ -65,17 +68,21 @@ class Layout:
     stacked: tuple[str, ...] = ()  # resting on another object
 
 
-def aside_poses(instances, config: PersonConfig | None = None) -> dict[str, RigidTransform]:
-    """Two rows on the table's far side, out of the arm's views, one slot per object (also where
-    a session's objects start)."""
-    cfg, names = config or PersonConfig(), sorted(instances)
-    per_row = max(1, int(1.0 / cfg.aside_spacing))
-    poses = {}
-    for i, name in enumerate(names):
-        row, slot = divmod(i, per_row)
-        x = cfg.aside_x[row % 2]
-        y = -0.5 + slot * cfg.aside_spacing + (0.5 * cfg.aside_spacing if row % 2 else 0.0)
-        poses[name] = RigidTransform(RollPitchYaw(0, 0, math.pi / 2), [x, y, 0.002])
+def aside_poses(models: dict[str, str], config: PersonConfig | None = None) -> dict[str, RigidTransform]:
+    """Where objects wait, out of the arm's views (also where a session's objects start):
+    instance -> model, packed by their footprints along lanes on the table's far side."""
+    cfg = config or PersonConfig()
+    poses: dict[str, RigidTransform] = {}
+    lane, y = 0, cfg.aside_y[0]
+    for name in sorted(models):
+        radius = object_info(models[name]).card.footprint_radius
+        if y + 2 * radius > cfg.aside_y[1]:
+            lane, y = lane + 1, cfg.aside_y[0]
+        if lane >= len(cfg.aside_lanes_x):
+            raise GraspDiagramError(f"no room to set {len(models)} objects aside on the table",
+                                    "use fewer objects, or a scenario with a larger table")
+        poses[name] = RigidTransform([cfg.aside_lanes_x[lane], y + radius, 0.002])
+        y += 2 * radius + cfg.aside_gap
     return poses
 
 
@@ -168,7 +175,10 @@ class SimulatedPerson:
 
     # -- the objects --------------------------------------------------------------------------
     def set_aside_poses(self, instances) -> dict[str, RigidTransform]:
-        return aside_poses(instances, self.config)
+        """Each of `instances` in its own slot of the aside lanes (the slots of all the
+        person's objects, so that objects set aside at different times never meet)."""
+        slots = aside_poses(self.models, self.config)
+        return {name: slots[name] for name in instances}
 
     def teach_layout(self, instance: str, rng: np.random.Generator) -> Layout:
         """`instance` alone near the workspace centre, the others set aside."""
