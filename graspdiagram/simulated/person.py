@@ -48,9 +48,10 @@ class PersonConfig:
     stands_at: tuple[float, float, float] = (1.2, 0.0, 0.6)  # the hand comes from here (W)
     pinch: PinchConfig = field(default_factory=PinchConfig)
     teach_xy_jitter: float = 0.03  # m around the workspace centre where a taught object is put
-    # Where objects wait: lanes along y on the table's far side, out of the arm's views (the
-    # views reach x = 0.72 m); the table must reach past the last lane (bench_scenario's does).
-    aside_lanes_x: tuple[float, ...] = (0.93, 1.12)
+    # Where objects wait: lanes along y on the table's far side between these x, out of the
+    # arm's views (they reach x = 0.72 m); bench_scenario's table holds them.
+    aside_x_from: float = 0.75
+    aside_x_to: float = 1.24
     aside_y: tuple[float, float] = (-0.85, 0.85)
     aside_gap: float = 0.015  # m between the footprints of objects set aside
     touch_probability: float = 0.35  # a tidied object pushed against an earlier one ...
@@ -70,19 +71,29 @@ class Layout:
 
 def aside_poses(models: dict[str, str], config: PersonConfig | None = None) -> dict[str, RigidTransform]:
     """Where objects wait, out of the arm's views (also where a session's objects start):
-    instance -> model, packed by their footprints along lanes on the table's far side."""
+    instance -> model, packed by their footprints along lanes (rows along y) on the table's far
+    side, each lane as far from the last as their widest footprints need."""
     cfg = config or PersonConfig()
-    poses: dict[str, RigidTransform] = {}
-    lane, y = 0, cfg.aside_y[0]
+    lanes: list[list[tuple[str, float, float]]] = [[]]  # (name, radius, y)
+    y = cfg.aside_y[0]
     for name in sorted(models):
         radius = object_info(models[name]).card.footprint_radius
         if y + 2 * radius > cfg.aside_y[1]:
-            lane, y = lane + 1, cfg.aside_y[0]
-        if lane >= len(cfg.aside_lanes_x):
+            lanes.append([])
+            y = cfg.aside_y[0]
+        lanes[-1].append((name, radius, y + radius))
+        y += 2 * radius + cfg.aside_gap
+    poses: dict[str, RigidTransform] = {}
+    x, last_radius = cfg.aside_x_from, 0.0
+    for lane in lanes:
+        widest = max(r for _, r, _ in lane)
+        x += last_radius + widest + (cfg.aside_gap if poses else 0.0)
+        if x + widest > cfg.aside_x_to:
             raise GraspDiagramError(f"no room to set {len(models)} objects aside on the table",
                                     "use fewer objects, or a scenario with a larger table")
-        poses[name] = RigidTransform([cfg.aside_lanes_x[lane], y + radius, 0.002])
-        y += 2 * radius + cfg.aside_gap
+        for name, _, y_name in lane:
+            poses[name] = RigidTransform([x, y_name, 0.002])
+        last_radius = widest
     return poses
 
 
