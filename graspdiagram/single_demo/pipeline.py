@@ -253,7 +253,9 @@ def build_attempt_diagram(scenario: Scenario, net: GraspNet, motion: DemoMotion,
     if camera is None:
         raise GraspDiagramError("the single-demo servo needs the wrist camera; the scenario has none",
                                 "add cameras: {wrist: {...}} to the scenario (or leave cameras out for the default)")
-    grasp_net = builder.AddNamedSystem("grasp_net", GraspNetSystem(ModelSlot(net), period=1.0 / camera.fps))
+    # The net runs with as many torch threads as training had: a scale-out task holds fewer CPUs.
+    grasp_net = builder.AddNamedSystem("grasp_net", GraspNetSystem(ModelSlot(net), period=1.0 / camera.fps,
+                                                                   threads=config.train.threads))
     builder.Connect(station.GetOutputPort(ports.COLOR_IMAGE), grasp_net.GetInputPort(ports.COLOR_IMAGE))
     image_size = (camera.width, camera.height)
     servo = builder.AddNamedSystem("servo", SingleDemoServo(motion, image_size, config.servo))
