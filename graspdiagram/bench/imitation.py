@@ -91,10 +91,6 @@ def bench_scenario(base: Scenario, models: list[str]) -> Scenario:
     return dataclasses.replace(base, objects=placements, table=table)
 
 
-def _voice(config: ImitationBenchConfig, manifest, synthesize) -> PersonVoice:
-    return PersonVoice(config.voice, manifest=manifest, synthesize=synthesize)
-
-
 def run_imitation_bench(base: Scenario, chosen: Chosen, learned: int, models: Models,
                         config: ImitationBenchConfig, manifest=None, synthesize=None,
                         progress: bool = True, plot: Path | None = None) -> dict:
@@ -112,7 +108,7 @@ def run_imitation_bench(base: Scenario, chosen: Chosen, learned: int, models: Mo
     start_build = time.perf_counter()
     built = build_imitation_diagram(scenario, timed, imitation, hand_model_file=str(hand_model_path()))
     person = SimulatedPerson(built.station, built.hand_model, scenario.placement.workspace,
-                             _voice(config, manifest, synthesize), config.person)
+                             PersonVoice(config.voice, manifest=manifest, synthesize=synthesize), config.person)
     session = ImitationSession(built, scenario, person, config.session)
     build_s = time.perf_counter() - start_build
     instances = _instances(order)

@@ -77,7 +77,27 @@ def franka_hand(gripper, read_state: Callable[[], object]) -> GripperWorker:
     return GripperWorker(run, read, GripperMeasurement(width=float(read_state().width)))
 
 
-class FrankyBackend:
+class _FrankaHandBackend:
+    """What the three libfranka backends share: the hand through a GripperWorker (`_hand`),
+    and closing it before the arm's own `_stop_arm`."""
+
+    _hand: object
+
+    def command_gripper(self, width: float, force: float) -> None:
+        self._hand.command_gripper(width, force)
+
+    def read_gripper(self) -> GripperMeasurement:
+        return self._hand.read_gripper()
+
+    def _stop_arm(self) -> None:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        self._hand.close()
+        self._stop_arm()
+
+
+class FrankyBackend(_FrankaHandBackend):
     rate_hz = 1000.0
 
     def __init__(self, robot_ip: str, dynamics_factor: float = 0.2):
@@ -98,18 +118,11 @@ class FrankyBackend:
             self._robot.move(self._franky.JointMotion([float(x) for x in q]), asynchronous=True)
             self._sent = np.array(q, float)
 
-    def command_gripper(self, width: float, force: float) -> None:
-        self._hand.command_gripper(width, force)
-
-    def read_gripper(self) -> GripperMeasurement:
-        return self._hand.read_gripper()
-
-    def close(self) -> None:
-        self._hand.close()
+    def _stop_arm(self) -> None:
         self._robot.stop()
 
 
-class PylibfrankaBackend:
+class PylibfrankaBackend(_FrankaHandBackend):
     rate_hz = 1000.0  # read() blocks until the robot's next 1 ms cycle
 
     def __init__(self, robot_ip: str):
@@ -129,18 +142,11 @@ class PylibfrankaBackend:
     def command_positions(self, q: np.ndarray) -> None:
         self._control.writeOnce(self._lib.JointPositions([float(x) for x in self._limiter.step(q)]))
 
-    def command_gripper(self, width: float, force: float) -> None:
-        self._hand.command_gripper(width, force)
-
-    def read_gripper(self) -> GripperMeasurement:
-        return self._hand.read_gripper()
-
-    def close(self) -> None:
-        self._hand.close()
+    def _stop_arm(self) -> None:
         self._robot.stop()
 
 
-class PandaPythonBackend:
+class PandaPythonBackend(_FrankaHandBackend):
     rate_hz = 1000.0
 
     def __init__(self, robot_ip: str):
@@ -159,14 +165,7 @@ class PandaPythonBackend:
     def command_positions(self, q: np.ndarray) -> None:
         self._controller.set_control(np.asarray(q, float), np.zeros(7))
 
-    def command_gripper(self, width: float, force: float) -> None:
-        self._hand.command_gripper(width, force)
-
-    def read_gripper(self) -> GripperMeasurement:
-        return self._hand.read_gripper()
-
-    def close(self) -> None:
-        self._hand.close()
+    def _stop_arm(self) -> None:
         self._panda.stop_controller()
 
 

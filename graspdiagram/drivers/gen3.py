@@ -16,12 +16,13 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-from drake import lcmt_jaco_command, lcmt_jaco_status
+from drake import lcmt_jaco_command
 
-from graspdiagram.drivers.backends import ArmMeasurement, Gen3Backend
+from graspdiagram.drivers.backends import Gen3Backend
 from graspdiagram.drivers.gripper import GripperBridge
 from graspdiagram.drivers.rules import Condition, command_age, is_fresh
 from graspdiagram.station.hardware.clock import wall_time
+from graspdiagram.station.hardware.gen3 import jaco_status
 
 NUM_JOINTS = 7
 # Kinova's joint speed limits for the Gen3 7-DoF (large actuators 1-4, small 5-7), rad/s
@@ -36,24 +37,6 @@ class Gen3BridgeConfig:
     gripper_status_channel: str = "ROBOTIQ_2F85_STATUS"
     expiry: float = 0.1  # s
     speed_limits: list[float] = field(default_factory=lambda: list(GEN3_SPEED_LIMITS))
-
-
-def jaco_status(measured: ArmMeasurement, utime: int) -> lcmt_jaco_status:
-    message = lcmt_jaco_status()
-    message.utime = utime
-    message.num_joints = NUM_JOINTS
-    message.joint_position = [float(x) for x in measured.q]
-    message.joint_velocity = [float(x) for x in measured.v]
-    message.joint_torque = [float(x) for x in measured.tau]
-    message.joint_torque_external = [float(x) for x in measured.tau_external]
-    message.joint_current = [0.0] * NUM_JOINTS
-    message.num_fingers = 0
-    message.finger_position = []
-    message.finger_velocity = []
-    message.finger_torque = []
-    message.finger_torque_external = []
-    message.finger_current = []
-    return message
 
 
 class Gen3Bridge:
@@ -92,5 +75,5 @@ class Gen3Bridge:
         now = self._clock()
         self.velocity = self._decide(now)
         self._backend.command_velocities(self.velocity)
-        self._lcm.Publish(self._config.status_channel, jaco_status(measured, int(now * 1e6)).encode())
+        self._lcm.Publish(self._config.status_channel, jaco_status(measured.q, measured.v, measured.tau, measured.tau_external, int(now * 1e6)).encode())
         self.gripper.tick()

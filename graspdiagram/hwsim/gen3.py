@@ -20,6 +20,7 @@ from graspdiagram.hwsim.joint_station import ARM_POSITION_COMMAND, JointStation
 from graspdiagram.station import ports
 from graspdiagram.station.hardware.bus import GatedPublisher, add_subscriber
 from graspdiagram.station.hardware.clock import wall_time, wall_utime
+from graspdiagram.station.hardware.gen3 import jaco_status
 
 MAX_LEAD = 0.05  # rad
 
@@ -77,20 +78,7 @@ class JacoStatusMessage(LeafSystem):
 
     def _calc(self, context, output):
         x = np.asarray(self._arm_state.Eval(context))
-        message = lcmt_jaco_status()
-        message.num_joints = 7
-        message.joint_position = x[:7].tolist()
-        message.joint_velocity = x[7:].tolist()
-        message.joint_torque = [0.0] * 7
-        message.joint_torque_external = [0.0] * 7
-        message.joint_current = [0.0] * 7
-        message.num_fingers = 0
-        message.finger_position = []
-        message.finger_velocity = []
-        message.finger_torque = []
-        message.finger_torque_external = []
-        message.finger_current = []
-        output.set_value(message)
+        output.set_value(jaco_status(x[:7], x[7:]))
 
 
 def add_gen3_robot(builder: DiagramBuilder, lcm, station: JointStation, injection: FaultInjection,

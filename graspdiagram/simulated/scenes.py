@@ -292,29 +292,27 @@ class Placer:
         back by `gap` (where that spot is free too)."""
         c = self.pose(j).translation()[:2]
         direction = np.array([math.cos(heading), math.sin(heading)])
+
+        def free_at(s: float) -> bool:
+            self._rest_on_table(i, yaw, c + s * direction)
+            return self._distances(i, placed)[1] > 0.0
+
         good, bad = None, None
         for s in np.arange(0.35, 0.0, -0.01):
-            self._rest_on_table(i, yaw, c + s * direction)
-            _, d = self._distances(i, placed)
-            if d > 0.0:
-                good = s
-            else:
+            if not free_at(s):
                 bad = s
                 break
+            good = s
         if good is None or bad is None:
             return False
         for _ in range(12):  # bisect down to a sub-millimetre gap
             mid = 0.5 * (good + bad)
-            self._rest_on_table(i, yaw, c + mid * direction)
-            _, d = self._distances(i, placed)
-            if d > 0.0:
+            if free_at(mid):
                 good = mid
             else:
                 bad = mid
-        if gap > 0.0:
-            self._rest_on_table(i, yaw, c + (good + gap) * direction)
-            if self._distances(i, placed)[1] > 0.0:
-                return True
+        if gap > 0.0 and free_at(good + gap):
+            return True
         self._rest_on_table(i, yaw, c + good * direction)
         return True
 

@@ -22,6 +22,27 @@ from graspdiagram.station.hardware.watchdog import StatusStream
 TRACKING_GAIN = 10.0  # 1/s: pull toward the target on top of its rate
 
 
+def jaco_status(q, v, tau=None, tau_external=None, utime: int = 0) -> lcmt_jaco_status:
+    """The arm's measured joints as lcmt_jaco_status (no fingers: the gripper has its own
+    channels; torques zero where not measured)."""
+    n = len(q)
+    message = lcmt_jaco_status()
+    message.utime = int(utime)
+    message.num_joints = n
+    message.joint_position = [float(x) for x in q]
+    message.joint_velocity = [float(x) for x in v]
+    message.joint_torque = [float(x) for x in (tau if tau is not None else np.zeros(n))]
+    message.joint_torque_external = [float(x) for x in (tau_external if tau_external is not None else np.zeros(n))]
+    message.joint_current = [0.0] * n
+    message.num_fingers = 0
+    message.finger_position = []
+    message.finger_velocity = []
+    message.finger_torque = []
+    message.finger_torque_external = []
+    message.finger_current = []
+    return message
+
+
 def jaco_command(q, v) -> lcmt_jaco_command:
     message = lcmt_jaco_command()
     message.num_joints = len(q)
