@@ -16,19 +16,15 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 from graspdiagram.atomic import write_text
-from graspdiagram.control.servo import DemoMotion
 from graspdiagram.errors import GraspDiagramError
 from graspdiagram.imitation.diagram import ImitationConfig, Models, Voice, build_imitation_diagram
 from graspdiagram.language.semantic import SentenceEncoder
 from graspdiagram.learning.cpcvv.match import CPCVVMatcher
-from graspdiagram.learning.grasp_net import GraspNet
 from graspdiagram.perception.segmentation.tabletop import TabletopSegmenter
 from graspdiagram.scenario import Scenario
 from graspdiagram.simulated.hand import hand_model_path
-from graspdiagram.single_demo.pipeline import build_attempt_diagram
+from graspdiagram.single_demo.diagram import build_single_demo_diagram
 from graspdiagram.store import ObjectStore
 
 DRAWINGS = ("imitation_gen3", "single_demo_panda")  # file stems under diagrams/
@@ -51,8 +47,7 @@ def build_for_drawing(stem: str, store_dir: Path):
         return build_imitation_diagram(Scenario(arm="gen3"), models, ImitationConfig(voice=Voice.AUDIO),
                                        hand_model_file=str(hand_model_path())).diagram
     if stem == "single_demo_panda":
-        motion = DemoMotion(np.eye(4), grasp_width=0.02, grasp_force=40.0, open_width=0.08)
-        return build_attempt_diagram(Scenario(arm="panda"), GraspNet(), motion)[0]
+        return build_single_demo_diagram(Scenario(arm="panda")).diagram
     raise GraspDiagramError(f"no drawing {stem!r}", f"draw one of: {', '.join(DRAWINGS)}")
 
 

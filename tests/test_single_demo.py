@@ -38,7 +38,7 @@ def _servo_loop(net, rgb, seconds, config=ServoConfig(), demo_frame=None):
     if demo_frame is not None:
         reference = analyse(net, demo_frame)
         motion = dataclasses.replace(MOTION, target_uv=tuple(reference.peak_uv), target_angle=reference.angle)
-    servo = builder.AddSystem(SingleDemoServo(motion, (640, 480), config))
+    servo = builder.AddSystem(SingleDemoServo((640, 480), config))
     builder.Connect(grasp_net.GetOutputPort("activation"), servo.GetInputPort("activation"))
     diagram = builder.Build()
     simulator = Simulator(diagram)
@@ -48,6 +48,7 @@ def _servo_loop(net, rgb, seconds, config=ServoConfig(), demo_frame=None):
     servo.GetInputPort(ports.EE_POSE).FixValue(servo_context, X_WG)
     servo.GetInputPort(ports.CAMERA_POSE).FixValue(servo_context, X_WC)
     servo.GetInputPort("attempt").FixValue(servo_context, 0)
+    servo.GetInputPort("motion").FixValue(servo_context, motion)
     simulator.AdvanceTo(seconds)
     out = {name: servo.GetOutputPort(name).Eval(servo_context) for name in
            ("status", ports.EE_TWIST_COMMAND, ports.EE_COMMAND_MODE, ports.EE_POSE_COMMAND)}
@@ -140,21 +141,3 @@ def test_servo_times_out_instead_of_wandering(trained_bar):
     out = _servo_loop(net, rgb, 1.2, ServoConfig(servo_timeout=1.0))
     assert out["status"].phase == Phase.FAILED and "timeout" in out["status"].reason
     assert np.allclose(out[ports.EE_TWIST_COMMAND], 0.0)
-
-
-@pytest.mark.slow
-def test_one_demonstration_then_a_grasp_of_the_moved_object():
-    from graspdiagram.learning.grasp_train import TrainConfig
-    from graspdiagram.scenario import ObjectPlacement, Pose, Scenario
-    from graspdiagram.single_demo import SingleDemoConfig, attempt_grasp, record_demonstration, train_for_demonstration
-
-    scenario = Scenario(arm="panda", objects=[ObjectPlacement("small_box", pose=Pose([0.5, 0.0, 0.0], [0, 0, 20]))])
-    demo = record_demonstration(scenario, "small_box")
-    assert demo.extra["demo_lift_m"] > 0.03  # the demonstrator's own grasp worked
-    config = SingleDemoConfig(train=TrainConfig(iterations=150, eval_every=50))
-    net, result, info = train_for_demonstration(demo, [], config)
-    assert info["init"] == "scratch" and result.final_accuracy > 0.9
-    moved = dataclasses.replace(scenario, objects=[ObjectPlacement("small_box", pose=Pose([0.45, 0.06, 0.0], [0, 0, 70]))])
-    attempt = attempt_grasp(moved, "small_box", net, demo, config)
-    assert attempt.outcome.success, attempt.as_dict()
-    assert attempt.outcome.position_error < 0.02

@@ -7,29 +7,34 @@ Objects are demonstrated in order; each later object trains from a Reptile initi
 meta-learned on the earlier ones (half the iterations), as in the paper. Trials place the
 object anywhere in the area the wrist camera sees from the start pose, turned by up to ±90°
 from its demonstrated pose, and start the arm at the demonstrated hover height above the
-area's centre. Each demonstration, training and trial is one job (graspdiagram.scaleout); the
-trial placements are drawn here, in trial order, so no result depends on which worker ran it.
+area's centre. Each object is one job (graspdiagram.scaleout) running ONE single-demo diagram
+(graspdiagram.single_demo.diagram): the operator demonstrates, the network trains in the
+background and is swapped in while the diagram runs, then the object's trials run one after
+another, the object moved between them and each judged by the diagram's monitor. The earlier
+objects' demonstrations (for the Reptile initialisation and the negatives) are recorded first,
+one job each. The trial placements are drawn here, in trial order, so no result depends on which
+worker ran it.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import time
 
 import numpy as np
 import torch
-from safetensors.torch import load as load_safetensors
-from safetensors.torch import save as save_safetensors
 
 from graspdiagram.bench.common import machine_info, median
 from graspdiagram.bench.sets import Chosen, grasp_sets
-from graspdiagram.learning.grasp_net import GraspNet
 from graspdiagram.learning.grasp_train import TrainConfig
 from graspdiagram.learning.reptile import ReptileConfig
 from graspdiagram.perception.grasp_net_system import analyse
 from graspdiagram.scaleout import IN_PROCESS, Job, Pool, Resources, in_process
 from graspdiagram.scenario import ObjectPlacement, Pose, RandomPlacement, Scenario, Workspace
-from graspdiagram.single_demo import SingleDemoConfig, attempt_grasp, record_demonstration, train_for_demonstration
+from graspdiagram.single_demo.diagram import build_single_demo_diagram
+from graspdiagram.single_demo.pipeline import SingleDemoConfig
+from graspdiagram.single_demo.rehearsal import build_rehearsal
+from graspdiagram.single_demo.runner import SingleDemoRunner, record_demonstration
+from graspdiagram.single_demo.trainer import BackgroundTrainer
 from graspdiagram.values import Demonstration
 
 GRASP_SETS = grasp_sets("single-demo")
@@ -47,43 +52,45 @@ def frame_forward_ms(net, frame: np.ndarray, repeats: int = 50) -> float:
 
 
 def demonstrate(shared: tuple[Scenario, SingleDemoConfig], name: str) -> Demonstration:
-    """A job: the scripted demonstration of `name` at the demonstration pose."""
+    """A job: the scripted demonstration of `name` at the demonstration pose (recorded only)."""
     base, config = shared
     return record_demonstration(dataclasses.replace(base, objects=[ObjectPlacement(name, pose=DEMO_POSE)]), name, config)
 
 
-def train_object(shared: tuple[list[Demonstration], SingleDemoConfig], k: int, seed: int) -> tuple[bytes, dict]:
-    """A job: the network of object k, Reptile-initialised from the demonstrations before it;
-    (its weights as safetensors bytes, its training record)."""
-    demos, config = shared
-    net, result, info = train_for_demonstration(demos[k], demos[:k], config, seed=seed)
-    info["frame_ms"] = frame_forward_ms(net, demos[k].hover_rgb)
-    info["history"] = result.history
-    return save_safetensors({key: t.contiguous() for key, t in net.state_dict().items()}), info
-
-
-def grasp_trial(shared: tuple[Scenario, SingleDemoConfig, dict], i: int, name: str, x: float, y: float,
-                turn: float) -> dict:
-    """A job: trial i, `name` placed at (x, y) turned by `turn` degrees; its row."""
-    base, config, trained = shared
-    weights, demo = trained[name]
-    net = GraspNet(config.net)
-    net.load_state_dict(load_safetensors(weights))
-    net.eval()
-    pose = Pose([x, y, 0.0], [0.0, 0.0, DEMO_POSE.rpy_deg[2] + turn])
-    scenario = dataclasses.replace(base, objects=[ObjectPlacement(name, pose=pose)], placement=RandomPlacement(workspace=TRIAL_AREA))
-    start = time.perf_counter()
-    attempt = attempt_grasp(scenario, name, net, demo, config)
-    return {"trial": i, "object": name, "x": x, "y": y, "turn_deg": turn, **attempt.as_dict(),
-            "frame_ms_median": median(attempt.frame_ms), "wall_seconds": time.perf_counter() - start}
+def object_trials(shared: tuple[Scenario, SingleDemoConfig, list[Demonstration], bool], k: int, name: str,
+                  seed: int, trials: list) -> dict:
+    """A job: object k in one diagram: demonstrated, trained (Reptile-initialised from the
+    demonstrations before it) while the diagram runs, then `trials` [(i, x, y, turn)]: its
+    training record and one row per trial. Rehearsed: the hardware diagram against hwsim."""
+    base, config, demos, rehearse = shared
+    scenario = dataclasses.replace(base, objects=[ObjectPlacement(name, pose=DEMO_POSE)],
+                                   placement=RandomPlacement(workspace=TRIAL_AREA))
+    trainer = BackgroundTrainer(config, earlier=demos[:k], seed=seed)
+    if rehearse:
+        built, world = build_rehearsal(scenario, name, trainer, config)
+        runner = SingleDemoRunner(built, scenario, world=world)
+    else:
+        runner = SingleDemoRunner(build_single_demo_diagram(scenario, trainer, config, instance=name), scenario)
+    runner.demonstrate(name, camera_height=config.hover_camera_height, grasp_force=config.grasp_force)
+    info = runner.wait_trained()
+    info["frame_ms"] = frame_forward_ms(runner.built.slot.get(), runner.status.demonstration.hover_rgb)
+    rows = []
+    for i, x, y, turn in trials:
+        pose = Pose([x, y, 0.0], [0.0, 0.0, DEMO_POSE.rpy_deg[2] + turn])
+        attempt = runner.attempt(name, pose.to_rigid_transform())
+        rows.append({"trial": i, "object": name, "x": x, "y": y, "turn_deg": turn, **attempt.as_dict(),
+                     "frame_ms_median": median(attempt.frame_ms)})
+    return {"training": info, "rows": rows}
 
 
 def bench_single_demo(base: Scenario, trials: int, chosen: Chosen, iterations: int = 2000,
-                      progress: bool = True, pool: Pool | None = None) -> dict:
+                      progress: bool = True, pool: Pool | None = None, rehearse: bool = False) -> dict:
     """Object k trains with seed chosen.seeds[k]; the trial placements draw from chosen.seeds[0].
     `base` gives the arm, table and Drake configs; its objects are replaced. The
-    demonstrations, the trainings and the trials are `pool`'s jobs (default: in-process);
-    on Ray each job trains with its task's CPUs as torch threads."""
+    demonstrations and the objects' diagrams are `pool`'s jobs (default: in-process); on Ray
+    each job trains with its task's CPUs as torch threads. `rehearse`: each object's diagram
+    runs on the hardware station against hwsim over an in-process LCM bus (the demonstrations
+    for the other objects' training stay simulated)."""
     pool = pool or in_process()
     arm = base.arm
     objects, seed = list(chosen.objects), chosen.seeds.start
@@ -95,18 +102,19 @@ def bench_single_demo(base: Scenario, trials: int, chosen: Chosen, iterations: i
     config = SingleDemoConfig(train=train, reptile=reptile)
     demos = pool.map(demonstrate, [Job(f"demo-{k:03d}", (name,)) for k, name in enumerate(objects)],
                      shared=(base, config), desc=f"{arm}: demonstrate", progress=progress)
-    trainings = pool.map(train_object, [Job(f"train-{k:03d}", (k, chosen.seeds[k])) for k in range(len(objects))],
-                         shared=(demos, config), desc=f"{arm}: train", progress=progress)
-    per_object = [info for _, info in trainings]
-    trained = {name: (weights, demo) for name, (weights, _), demo in zip(objects, trainings, demos)}
     rng = np.random.default_rng(seed)
-    jobs = []
+    trials_of = {name: [] for name in objects}
     for i in range(trials):
         x, y = rng.uniform(*TRIAL_AREA.x), rng.uniform(*TRIAL_AREA.y)
         turn = rng.uniform(*TRIAL_AREA.yaw_deg)
-        jobs.append(Job(f"trial-{i:05d}", (i, objects[i % len(objects)], float(x), float(y), float(turn))))
-    rows = pool.map(grasp_trial, jobs, shared=(base, config, trained), journal="trials",
-                    journal_extra={"torch_threads": config.train.threads}, desc=f"{arm}: grasp trials", progress=progress)
+        trials_of[objects[i % len(objects)]].append((i, float(x), float(y), float(turn)))
+    jobs = [Job(f"object-{k:03d}", (k, name, chosen.seeds[k], trials_of[name]), size=1 + len(trials_of[name]))
+            for k, name in enumerate(objects)]
+    done = pool.map(object_trials, jobs, shared=(base, config, demos, rehearse), journal="objects",
+                    journal_extra={"torch_threads": config.train.threads, "rehearse": rehearse}, desc=f"{arm}: train + grasp trials",
+                    unit="step", progress=progress)
+    per_object = [d["training"] for d in done]
+    rows = sorted((row for d in done for row in d["rows"]), key=lambda r: r["trial"])
     successes = sum(r["success"] for r in rows)
     failures = {}
     for r in rows:
@@ -115,6 +123,7 @@ def bench_single_demo(base: Scenario, trials: int, chosen: Chosen, iterations: i
     return {
         "set": chosen.set.as_json(),
         "arm": arm,
+        "station": "hardware station against hwsim over memq (rehearsal)" if rehearse else "simulated",
         "machine": machine_info(),
         "seed": seed,
         "objects": objects,

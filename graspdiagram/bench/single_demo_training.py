@@ -27,7 +27,8 @@ from graspdiagram.learning.grasp_dataset import DatasetConfig, make_crop_set
 from graspdiagram.learning.grasp_train import TrainConfig, train_grasp_net
 from graspdiagram.learning.reptile import ReptileConfig, reptile_init
 from graspdiagram.scenario import ObjectPlacement, Scenario
-from graspdiagram.single_demo.pipeline import SingleDemoConfig, record_demonstration
+from graspdiagram.single_demo.pipeline import SingleDemoConfig
+from graspdiagram.single_demo.runner import record_demonstration
 
 CONFIGS = ("single", "multi", "reptile")
 GRASP_SETS = grasp_sets("single-demo-training")

@@ -49,8 +49,12 @@ def register(sub, bench_sub) -> None:
     bench.add_argument("--seed", type=int, default=0, help="first seed, counted from the set's first")
     bench.add_argument("--objects", nargs="+", help="objects to demonstrate (default: the set's; makes the set external)")
     bench.add_argument("--iterations", type=int, default=2000)
+    bench.add_argument("--rehearse", action="store_true",
+                       help="run each object's diagram on the hardware station against graspdiagram hwsim in this "
+                            "process over an in-process LCM bus (memq): the messages, stamps and checks of a real arm "
+                            "(freshness limits relaxed to 1 s: the simulation runs slower than real time)")
     add_json_option(bench, "the results", required=True)
-    add_scaleout_options(bench, "demonstration, training and grasp trial")
+    add_scaleout_options(bench, "demonstration, and object (training and its grasp trials)")
     bench.set_defaults(func=run_bench)
 
     curves = bench_sub.add_parser("single-demo-training", help="validation accuracy over training: single vs multi vs Reptile (paper Fig. 6)")
@@ -99,7 +103,7 @@ def run_bench(args) -> int:
     out.say(chosen.set.announce())
     with open_pool(scaleout) as pool:
         result = bench_single_demo(scenario_from(args.scenario, args.arm), args.trials, chosen, args.iterations,
-                                   pool=pool)
+                                   pool=pool, rehearse=args.rehearse)
         _say_bench(out, args.arm, result)
         out.write(result)
     return 0

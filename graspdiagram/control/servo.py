@@ -11,6 +11,8 @@ resumes SERVO. A timeout, or a search that ends without a sighting, ends the att
 FAILED with a reason; the arm then holds still rather than chasing anything.
 
 Each attempt starts when the `attempt` input changes to a new number, from wherever the arm is.
+What the demonstration taught (DemoMotion) arrives on the `motion` input, so a diagram built
+before its network is trained gets it once training is done.
 """
 
 from __future__ import annotations
@@ -85,6 +87,9 @@ class DemoMotion:
     target_angle: float = 0.0
 
 
+NO_MOTION = DemoMotion(X_HoverGrasp=np.eye(4), grasp_width=0.0, grasp_force=0.0, open_width=0.0)
+
+
 @dataclass
 class ServoStatus:
     phase: Phase = Phase.IDLE
@@ -104,16 +109,15 @@ class ServoStatus:
 
 
 class SingleDemoServo(LeafSystem):
-    """Inputs: activation, ee_pose, camera_pose, attempt (int).
+    """Inputs: activation, ee_pose, camera_pose, attempt (int), motion (DemoMotion).
     Outputs: ee_twist_command, ee_pose_command, ee_command_mode, gripper_command, status."""
 
-    def __init__(self, demo: DemoMotion, image_size: tuple[int, int], config: ServoConfig = ServoConfig()):
+    def __init__(self, image_size: tuple[int, int], config: ServoConfig = ServoConfig()):
         super().__init__()
-        self._demo = demo
         self._config = config
         width, height = image_size
-        center = ((width - 1) / 2.0, (height - 1) / 2.0)
-        self._target_uv = np.array(demo.target_uv if demo.target_uv is not None else center)
+        self._center_uv = np.array([(width - 1) / 2.0, (height - 1) / 2.0])
+        self._motion = self.DeclareAbstractInputPort("motion", AbstractValue.Make(NO_MOTION))
         self._activation = self.DeclareAbstractInputPort("activation", AbstractValue.Make(GraspActivation()))
         self._ee_pose = self.DeclareAbstractInputPort(ports.EE_POSE, AbstractValue.Make(RigidTransform()))
         self._camera_pose = self.DeclareAbstractInputPort(ports.CAMERA_POSE, AbstractValue.Make(RigidTransform()))
@@ -121,14 +125,19 @@ class SingleDemoServo(LeafSystem):
         self._status = self.DeclareAbstractState(AbstractValue.Make(ServoStatus()))
         self._twist = self.DeclareDiscreteState(6)
         self.DeclarePeriodicUnrestrictedUpdateEvent(config.period, 0.0, self._update)
-        self.DeclareVectorOutputPort(ports.EE_TWIST_COMMAND, 6, self._calc_twist)
+        # Outputs depend on the state (the pose command also on ee_pose, the gripper on the
+        # motion), never on `attempt` or the images: no algebraic loop through a supervisor.
+        state = {self.all_state_ticket()}
+        self.DeclareVectorOutputPort(ports.EE_TWIST_COMMAND, 6, self._calc_twist, state)
         self.DeclareAbstractOutputPort(
-            ports.EE_POSE_COMMAND, lambda: AbstractValue.Make(RigidTransform()), self._calc_pose
+            ports.EE_POSE_COMMAND, lambda: AbstractValue.Make(RigidTransform()), self._calc_pose,
+            state | {self.input_port_ticket(self._ee_pose.get_index())},
         )
         self.DeclareAbstractOutputPort(
-            ports.EE_COMMAND_MODE, lambda: AbstractValue.Make(EeCommandMode.HOLD), self._calc_mode
+            ports.EE_COMMAND_MODE, lambda: AbstractValue.Make(EeCommandMode.HOLD), self._calc_mode, state
         )
-        self.DeclareVectorOutputPort(ports.GRIPPER_COMMAND, 2, self._calc_gripper)
+        self.DeclareVectorOutputPort(ports.GRIPPER_COMMAND, 2, self._calc_gripper,
+                                     state | {self.input_port_ticket(self._motion.get_index())})
         self.DeclareStateOutputPort("status", self._status)
 
     # -- the state machine ---------------------------------------------------------------
@@ -183,8 +192,10 @@ class SingleDemoServo(LeafSystem):
                     go(Phase.FAILED, self._lost_reason(status))
             return np.zeros(6)
         status.last_seen = t
-        error_px = activation.peak_uv - self._target_uv
-        angle = grasp_angle_difference(activation.angle, self._demo.target_angle)
+        demo: DemoMotion = self._motion.Eval(context)
+        target_uv = np.array(demo.target_uv) if demo.target_uv is not None else self._center_uv
+        error_px = activation.peak_uv - target_uv
+        angle = grasp_angle_difference(activation.angle, demo.target_angle)
         if activation.frame_time != status.last_frame_time:
             status.recent = (status.recent + ((error_px[0], error_px[1], angle),))[-cfg.settle_frames:]
         status.last_frame_time = activation.frame_time
@@ -192,7 +203,7 @@ class SingleDemoServo(LeafSystem):
             X_WG = self._ee_pose.Eval(context)
             status.X_WG_converged = RigidTransform(X_WG)  # Eval hands out the cache itself
             status.converged_at = t
-            status.target = X_WG.multiply(RigidTransform(self._demo.X_HoverGrasp))
+            status.target = X_WG.multiply(RigidTransform(demo.X_HoverGrasp))
             go(Phase.REPLAY)
             return np.zeros(6)
         return self._twist_toward(context, error_px, angle)
@@ -271,8 +282,9 @@ class SingleDemoServo(LeafSystem):
     def _calc_gripper(self, context, output):
         phase = self._status_value(context).phase
         closing = phase in (Phase.CLOSE, Phase.LIFT, Phase.DONE)
-        width = self._demo.grasp_width if closing else self._demo.open_width
-        output.SetFromVector([width, self._demo.grasp_force])
+        demo: DemoMotion = self._motion.Eval(context)
+        width = demo.grasp_width if closing else demo.open_width
+        output.SetFromVector([width, demo.grasp_force])
 
 
 def search_spiral(origin_xy: np.ndarray, config: ServoConfig) -> np.ndarray:

@@ -23,6 +23,22 @@ class Waypoint:
     label: str = ""
 
 
+def waypoint_at(waypoints: list[Waypoint], elapsed: float) -> Waypoint:
+    """The waypoint held `elapsed` seconds after the first began (the last one after the end)."""
+    ends = np.cumsum([w.duration for w in waypoints])
+    return waypoints[min(int(np.searchsorted(ends, elapsed, side="right")), len(waypoints) - 1)]
+
+
+def segment_end(waypoints: list[Waypoint], label: str) -> float:
+    """Seconds from the first waypoint's start to the end of the first one labelled `label`."""
+    end = 0.0
+    for w in waypoints:
+        end += w.duration
+        if w.label == label:
+            return end
+    raise KeyError(label)
+
+
 class WaypointPlayer(LeafSystem):
     """Plays waypoints from `start_time`: outputs ee_pose_command and gripper_command.
 
@@ -36,7 +52,6 @@ class WaypointPlayer(LeafSystem):
         if not waypoints:
             raise ValueError("WaypointPlayer needs at least one waypoint")
         self._waypoints = list(waypoints)
-        self._ends = start_time + np.cumsum([w.duration for w in waypoints])
         self._start = start_time
         self.DeclareAbstractOutputPort(
             ports.EE_POSE_COMMAND, lambda: AbstractValue.Make(RigidTransform()), self._calc_pose
@@ -44,18 +59,14 @@ class WaypointPlayer(LeafSystem):
         self.DeclareVectorOutputPort(ports.GRIPPER_COMMAND, 2, self._calc_gripper)
 
     def active(self, t: float) -> Waypoint:
-        index = int(np.searchsorted(self._ends, t, side="right"))
-        return self._waypoints[min(index, len(self._waypoints) - 1)]
+        return waypoint_at(self._waypoints, t - self._start)
 
     def end_time(self) -> float:
-        return float(self._ends[-1])
+        return self._start + sum(w.duration for w in self._waypoints)
 
     def segment_end(self, label: str) -> float:
         """End time of the first waypoint with this label."""
-        for w, end in zip(self._waypoints, self._ends):
-            if w.label == label:
-                return float(end)
-        raise KeyError(label)
+        return self._start + segment_end(self._waypoints, label)
 
     def _calc_pose(self, context, output):
         output.set_value(self.active(context.get_time()).X_WG)

@@ -2,7 +2,8 @@
 
 JointStation (plant, gripper, cameras rendered in a worker thread) + the arm's driver side (panda or gen3) + the gripper's
 + the camera publishers + FaultInjection, on the scenario's LCM bus and channels. It publishes
-status and frames and takes commands only through LCM: no ground truth reaches the station.
+status and frames and takes commands only through LCM: no ground truth reaches the station (the
+plant's body poses are exported as `true_body_poses` for a rehearsal's judge alone).
 """
 
 from __future__ import annotations
@@ -20,9 +21,11 @@ from graspdiagram.hwsim.injection import FaultInjection
 from graspdiagram.hwsim.joint_station import JointStation
 from graspdiagram.hwsim.panda import add_panda_robot
 from graspdiagram.scenario import Scenario
+from graspdiagram.station import ports
 from graspdiagram.station.hardware.bus import channels_for, make_lcm
 
 ARM_ROBOTS = {"panda": add_panda_robot, "gen3": add_gen3_robot}
+TRUE_BODY_POSES = "true_body_poses"
 ASYNC_DELAY_FRACTION = 0.8  # of a camera's frame period
 
 
@@ -54,7 +57,8 @@ class HwSim(Diagram):
         self.channels = channels = channels_for(scenario.arm, config)
         builder = DiagramBuilder()
         builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(self.lcm))
-        self.station = station = builder.AddNamedSystem("station", JointStation(scenario, meshcat=meshcat))
+        self.station = station = builder.AddNamedSystem("station", JointStation(scenario, meshcat=meshcat,
+                                                                                 body_poses=True))
         self.injection = injection = builder.AddNamedSystem("fault_injection", FaultInjection())
         period = station.plant.time_step()
         self.driver = ARM_ROBOTS[scenario.arm](builder, self.lcm, station, injection, channels.arm_command,
@@ -62,6 +66,8 @@ class HwSim(Diagram):
         add_wsg_gripper_robot(builder, self.lcm, station, station.arm.max_width, channels.gripper_command,
                               channels.gripper_status)
         add_camera_publishers(builder, self.lcm, station, channels)
+        # The simulated world's truth, for a rehearsal's judge (never for the station).
+        builder.ExportOutput(station.GetOutputPort(ports.BODY_POSES), TRUE_BODY_POSES)
         builder.BuildInto(self)
         self.set_name(f"hwsim_{scenario.arm}")
 

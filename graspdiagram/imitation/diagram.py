@@ -29,8 +29,9 @@ from graspdiagram.imitation.meshcat_view import MeshcatView, frame_workspace
 from graspdiagram.imitation.motion import MotionConfig, MotionSystem, motion_system_for
 from graspdiagram.imitation.registrar import store_registrar
 from graspdiagram.imitation.supervisor import SupervisorConfig, TaskSupervisor
+from graspdiagram.inbox import Inbox
 from graspdiagram.language.speech_system import CommandInterpreter, SpeechRecognizer
-from graspdiagram.language.utterances import Inbox, UtteranceSource
+from graspdiagram.language.utterances import UtteranceSource
 from graspdiagram.perception.hands.sim_tracker import SimTrackerConfig
 from graspdiagram.perception.hands.system import MediaPipeHandTrackerSystem, SimHandTrackerSystem
 from graspdiagram.perception.matcher_system import Matcher, MatcherConfig, MatcherSystem

@@ -14,13 +14,12 @@ stays the only owner of its state.
 
 from __future__ import annotations
 
-import threading
-from collections import deque
 from dataclasses import dataclass, replace
 
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
+from graspdiagram.inbox import Inbox
 from graspdiagram.language.asr import Transcript
 from graspdiagram.language.audio import AudioClip
 
@@ -35,31 +34,11 @@ class Heard:
     at: float = 0.0
 
 
-class Inbox:
-    """A thread-safe queue of utterances (AudioClip or text) waiting to be heard."""
-
-    def __init__(self):
-        self._queue: deque[AudioClip | str] = deque()
-        self._lock = threading.Lock()
-
-    def say(self, utterance: AudioClip | str) -> None:
-        with self._lock:
-            self._queue.append(utterance)
-
-    def take(self) -> AudioClip | str | None:
-        with self._lock:
-            return self._queue.popleft() if self._queue else None
-
-    def __len__(self) -> int:
-        with self._lock:
-            return len(self._queue)
-
-
 class UtteranceSource(LeafSystem):
     """Outputs `audio` (AudioClip) and `transcript` (Transcript): the last utterance heard
     (one per poll), each with a new sequence number; `heard` (Heard) says when."""
 
-    def __init__(self, inbox: Inbox, period_s: float = 0.05):
+    def __init__(self, inbox: Inbox[AudioClip | str], period_s: float = 0.05):
         super().__init__()
         self.inbox = inbox
         self._state = self.DeclareAbstractState(AbstractValue.Make(Heard()))

@@ -96,8 +96,10 @@ class GraspNetSystem(LeafSystem):
 
     def _update(self, context, state):
         net = self._model.get()
+        if net is None:  # no model yet: nothing to look at (and no frame rendered for it)
+            return
         image = self._image.Eval(context)
-        if net is None or image.width() == 0:
+        if image.width() == 0:
             return
         torch.set_num_threads(self._threads)
         activation = analyse(net, image.data[:, :, :3])

@@ -1,4 +1,5 @@
-"""`graspdiagram demo --method single-demo`: demonstrate, store, train, grasp the moved object.
+"""`graspdiagram demo --method single-demo`: demonstrate, store, train, grasp the moved object,
+all in one single-demo diagram (single_demo/diagram.py) simulated for the whole run.
 
 The demonstration goes into the object store; earlier demonstrations of other objects (same
 arm) give the Reptile initialisation and extra negatives. The trained weights are written as
@@ -8,36 +9,25 @@ safetensors beside the store and referenced from the demonstration.
 from __future__ import annotations
 
 import dataclasses
-import time
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 from pydrake.geometry import StartMeshcat
-from pydrake.math import RigidTransform
-from pydrake.systems.framework import DiagramBuilder
-from tqdm import tqdm
 
 from graspdiagram.errors import GraspDiagramError
 from graspdiagram.learning.grasp_net import GraspNet
 from graspdiagram.learning.grasp_train import TrainConfig, TrainingJob
 from graspdiagram.learning.grasp_weights import load_grasp_net, save_grasp_net
-from graspdiagram.scenario import ObjectPlacement, Pose, Scenario, Workspace, scenario_from
-from graspdiagram.single_demo.pipeline import (
-    SingleDemoConfig,
-    attempt_grasp,
-    meta_init_for,
-    record_demonstration,
-    train_for_demonstration,
-)
+from graspdiagram.scenario import ObjectPlacement, Pose, Workspace, scenario_from
+from graspdiagram.single_demo.diagram import build_single_demo_diagram
+from graspdiagram.single_demo.pipeline import SingleDemoConfig, meta_init_for
+from graspdiagram.single_demo.runner import SingleDemoRunner
 from graspdiagram.single_demo.teleop import record_demonstration_interactive
-from graspdiagram.station.factory import make_station
-from graspdiagram.station.ik import solve_grasp_frame_ik
+from graspdiagram.single_demo.trainer import BackgroundTrainer
 from graspdiagram.station.objects import object_info
-from graspdiagram.station.simulator import make_simulator
 from graspdiagram.store import ObjectStore
 
-MIN_ACCURACY = 0.9  # below this on held-out crops, the network is not used to grasp
 # Where attempts put the object: the area the wrist camera sees from the start pose.
 ATTEMPT_AREA = Workspace(x=[0.40, 0.58], y=[-0.11, 0.11], yaw_deg=[-90.0, 90.0])
 
@@ -69,34 +59,6 @@ def save_meta_init(store: ObjectStore, arm: str, state: dict, demos) -> Path:
     return save_grasp_net(_meta_init_path(store, arm), net, {"demo_ids": sorted(d.id for d in demos)})
 
 
-def _idle_simulator(scenario: Scenario, demo, meshcat):
-    """The station holding still at the demonstrated hover pose, shown live in meshcat."""
-    q = solve_grasp_frame_ik(scenario.arm, RigidTransform(demo.X_WHover))
-    station = make_station(dataclasses.replace(scenario, initial_q=list(q)), meshcat=meshcat)
-    builder = DiagramBuilder()
-    builder.AddSystem(station)
-    return make_simulator(builder.Build(), scenario, watched=True)
-
-
-def _train_with_progress(demo, earlier, config, seed, meta_init=None, idle=None):
-    """Trains in a background thread; meanwhile the robot keeps running (`idle` simulator)."""
-    job = TrainingJob(train_for_demonstration, demo=demo, earlier=earlier, config=config, seed=seed,
-                      meta_init=meta_init).start()
-    init = "Reptile init" if any(d.object_name != demo.object_name for d in earlier) else "from scratch"
-    with tqdm(total=100, desc=f"training ({init})", unit="%", mininterval=1.0) as bar:
-        while not job.done:
-            if idle is not None:
-                idle.AdvanceTo(idle.get_context().get_time() + 0.1)
-            else:
-                time.sleep(0.2)
-            done = int(100 * job.progress)
-            if done > bar.n:
-                bar.set_postfix(loss=f"{job.loss:.4f}" if job.loss is not None else "-", refresh=False)
-                bar.update(done - bar.n)
-        bar.update(100 - bar.n)
-    return job.wait()
-
-
 def run_single_demo_session(args, say: Callable[[str], None] = print) -> dict:
     """Demonstrate, train, grasp; progress lines go to `say`; returns the JSON report."""
     meshcat = None
@@ -111,33 +73,34 @@ def run_single_demo_session(args, say: Callable[[str], None] = print) -> dict:
     base = scenario_from(args.scenario, args.arm)
     scenario = dataclasses.replace(base, objects=[ObjectPlacement(model, pose=demo_pose)])
     config = SingleDemoConfig(train=TrainConfig(iterations=args.iterations))
+    with ObjectStore(args.store) as store:
+        earlier = [d for d in store.list_demonstrations(arm=scenario.arm) if d.object_name != name]
+        meta_init = load_meta_init(store, scenario.arm, earlier) if earlier else None
+    # ONE diagram for the whole run: demonstrate, train in the background, attempt after attempt.
+    trainer = BackgroundTrainer(config, earlier=earlier, seed=args.seed, meta_init=meta_init)
+    built = build_single_demo_diagram(scenario, trainer, config, instance=model, meshcat=meshcat)
+    runner = SingleDemoRunner(built, scenario, watched=meshcat is not None)
     say(f"1/3 demonstrating '{name}' with the {scenario.arm} ({args.operator} operator)")
     if args.operator == "meshcat":
         if meshcat is None:
             raise GraspDiagramError("the meshcat operator needs meshcat", "drop --headless")
+        # The meshcat operator records in its own interactive diagram; the run's diagram learns it.
         demo = record_demonstration_interactive(scenario, name, meshcat, config.grasp_force)
+        runner.learn(demo)
     else:
-        demo = record_demonstration(scenario, name, config, meshcat=meshcat)
+        demo = runner.demonstrate(model, camera_height=config.hover_camera_height, grasp_force=config.grasp_force)
     with ObjectStore(args.store) as store:
-        earlier = [d for d in store.list_demonstrations(arm=scenario.arm) if d.object_name != name]
-        meta_init = load_meta_init(store, scenario.arm, earlier) if earlier else None
         demo.id = store.add_demonstration(demo)
-        say(f"   stored demonstration {demo.id} in {store.path}")
-        say(f"2/3 training the grasp network ({len(earlier)} earlier demonstrations of other objects"
-            + (", cached Reptile initialisation" if meta_init is not None else "") + ")")
-        idle = _idle_simulator(scenario, demo, meshcat) if meshcat is not None else None
-        net, result, info = _train_with_progress(demo, earlier, config, args.seed, meta_init, idle)
-        path = save_grasp_net(weights_path(store, demo.id), net, {"demo_id": demo.id, "training": info})
+    say(f"   stored demonstration {demo.id} in {args.store}")
+    say(f"2/3 training the grasp network ({len(earlier)} earlier demonstrations of other objects"
+        + (", cached Reptile initialisation" if meta_init is not None else "") + ") while the diagram runs")
+    info = {**runner.wait_trained(progress=True), "demo_id": demo.id}  # raises if the net is turned down
+    with ObjectStore(args.store) as store:
+        path = save_grasp_net(weights_path(store, demo.id), built.slot.get(), {"demo_id": demo.id, "training": info})
         store.set_demonstration_weights(demo.id, str(path))
         all_demos = store.list_demonstrations(arm=scenario.arm)
     say(f"   {info['iterations']} iterations in {info['train_seconds']:.1f} s, validation accuracy "
         f"{100 * (info['val_accuracy'] or 0):.1f}%; weights {path}")
-    if (info["val_accuracy"] or 0.0) < MIN_ACCURACY:
-        raise GraspDiagramError(
-            f"the network for '{name}' reached only {100 * (info['val_accuracy'] or 0):.0f}% validation "
-            f"accuracy (needs {100 * MIN_ACCURACY:.0f}%); grasping with it would chase noise",
-            "demonstrate again with the object centred in the hover frame, or train longer (--iterations)",
-        )
     say(f"3/3 grasping '{name}' after moving it ({args.attempts} attempts)")
     # Meanwhile, learn the Reptile initialisation the next object will start from.
     meta_job = TrainingJob(lambda on_progress: meta_init_for(all_demos, config, args.seed)).start()
@@ -145,9 +108,7 @@ def run_single_demo_session(args, say: Callable[[str], None] = print) -> dict:
     for k in range(args.attempts):
         pose = Pose([float(rng.uniform(*ATTEMPT_AREA.x)), float(rng.uniform(*ATTEMPT_AREA.y)), 0.0],
                     [0.0, 0.0, demo_pose.rpy_deg[2] + float(rng.uniform(*ATTEMPT_AREA.yaw_deg))])
-        moved = dataclasses.replace(scenario, objects=[ObjectPlacement(model, pose=pose)])
-        attempt = attempt_grasp(moved, name, net, demo, config, meshcat=meshcat)
-        row = attempt.as_dict()
+        row = runner.attempt(model, pose.to_rigid_transform()).as_dict()
         attempts.append({"pose": dataclasses.asdict(pose), **row})
         verdict = "grasped" if row["success"] else f"failed: {row['reason']}"
         say(f"   attempt {k + 1}: object at ({pose.xyz[0]:.2f}, {pose.xyz[1]:.2f}) turned "

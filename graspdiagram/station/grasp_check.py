@@ -6,7 +6,7 @@ Benchmarks record samples while they simulate (GraspRecorder) and judge them aft
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
@@ -91,3 +91,14 @@ def judge_grasp(
     else:
         reason = "lifted and held"
     return GraspOutcome(reason == "lifted and held", reason, final_rise, held, *errors)
+
+
+def judge_held_by_gripper(recorder: GraspRecorder, closed_width: float = 0.002) -> GraspOutcome:
+    """Where the object's pose is unknown (a real arm): the recorder's heights are the gripper's.
+    Success: it rose >= 5 cm and held >= 1 s with the fingers stopped on something, not shut."""
+    outcome = judge_grasp(recorder, closed_width)
+    if outcome.success:
+        return replace(outcome, reason="held: lifted with the fingers stopped on an object")
+    if recorder.widths and recorder.widths[-1] <= closed_width:
+        return replace(outcome, reason="empty grasp: the fingers closed on nothing")
+    return outcome

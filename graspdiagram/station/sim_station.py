@@ -119,10 +119,11 @@ class SimStation(Diagram):
     """The simulated station for one scenario. Ports: see graspdiagram.station.ports."""
 
     def __init__(self, scenario: Scenario, meshcat=None, kinematic_models: dict[str, str] | None = None,
-                 render_on_demand: bool = False):
+                 render_on_demand: bool = False, body_poses: bool = False):
         """kinematic_models: instance name -> model file of free bodies without gravity or
-        collisions, posed by setting their state (a simulated person's hand); with any, the
-        station also exports the plant's `body_poses`. render_on_demand: the wrist camera renders
+        collisions, posed by setting their state (a simulated person's hand); with any, or
+        with body_poses, the station also exports the plant's `body_poses` (what a simulated
+        tracker or judge reads). render_on_demand: the wrist camera renders
         when its images are read instead of at its frame rate (a diagram that looks now and then
         reads the frame of that instant, and no frame is rendered that nothing reads)."""
         super().__init__()
@@ -146,6 +147,7 @@ class SimStation(Diagram):
         self.kinematic = {name: add_kinematic_model(plant, path, name)
                           for name, path in (kinematic_models or {}).items()}
         self.wrist_camera = self._wrist_camera_config()
+        self.X_GC = camera_in_grasp_frame(scenario)  # the wrist camera in the grasp frame
         self.camera_frame = self._add_wrist_camera_frame()
         plant.Finalize()
         plant.SetDefaultPositions(self.instances.arm, initial_q)
@@ -160,7 +162,7 @@ class SimStation(Diagram):
         no_faults = builder.AddNamedSystem("no_faults", NoFaults())
         builder.ExportInput(no_faults.get_input_port(), ports.FAULT_RESET)
         builder.ExportOutput(no_faults.get_output_port(), ports.FAULT)
-        if self.kinematic:
+        if self.kinematic or body_poses:
             builder.ExportOutput(plant.get_body_poses_output_port(), ports.BODY_POSES)
         if meshcat is not None:
             ApplyVisualizationConfig(scenario.visualization, builder, plant=plant, scene_graph=scene_graph,

@@ -23,9 +23,10 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.lcm import LcmInterfaceSystem
 from pydrake.systems.sensors import CameraConfig
 
-from graspdiagram.scenario import WRIST_CAMERA, HardwareConfig, Scenario, validate
+from graspdiagram.scenario import WRIST_CAMERA, HardwareConfig, Scenario, camera_named, validate
 from graspdiagram.station import ports
 from graspdiagram.station.arms import arm_spec
+from graspdiagram.station.cameras import camera_intrinsics
 from graspdiagram.station.hardware.bus import Channels, channels_for, make_lcm
 from graspdiagram.station.hardware.camera import add_lcm_camera
 from graspdiagram.station.hardware.clock import wall_time
@@ -102,6 +103,10 @@ class HardwareStation(Diagram):
         holding = monitor.GetOutputPort("holding")
 
         X_GC = config.camera_mount.to_rigid_transform() if config.camera_mount is not None else camera_in_grasp_frame(scenario)
+        # What the simulated station says of its wrist camera, for the diagrams around either.
+        self.X_GC = X_GC
+        self.wrist_camera = camera_named(scenario, WRIST_CAMERA) if WRIST_CAMERA in scenario.cameras else None
+        self.camera_intrinsics = camera_intrinsics(self.wrist_camera) if self.wrist_camera is not None else None
         kinematics = builder.AddNamedSystem("arm_kinematics", ArmKinematics(control_plant, X_GC))
         builder.Connect(arm.arm_state, kinematics.get_input_port())
         self.target_source = target = builder.AddNamedSystem("cartesian_target", HoldableTargetSource(dt))

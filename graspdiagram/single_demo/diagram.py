@@ -1,0 +1,132 @@
+"""The single-demo method (seed 001) as ONE Drake Diagram, built once from a scenario and
+simulated for the whole run: demonstrate -> background training -> many grasp attempts.
+
+    Inbox ─► SingleDemoSupervisor ─ee_pose_command, ee_twist_command, ee_command_mode,
+      (Demonstrate, Attempt)  ▲ ▲      gripper_command─► station
+                              │ └─results── AttemptMonitor ◄── station (body_poses, gripper_state)
+                  servo_*, status                ▲ status
+    station color_image ─► GraspNetSystem ─activation─► SingleDemoServo ◄─attempt, motion─ supervisor
+                           (the net in a ModelSlot: the BackgroundTrainer swaps it in)
+
+The supervisor plays the operator's demonstration, takes the hover frame and the grasp pose,
+starts training in the background while the diagram runs, puts the trained network into the
+slot the GraspNetSystem reads, and starts each attempt through the servo's `attempt` input;
+the AttemptMonitor judges each attempt (the object's true pose in simulation, the gripper on
+hardware). The world outside (a scripted operator, a bench moving the object, a person) only
+speaks into the Inbox.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pydrake.systems.framework import Diagram, DiagramBuilder
+
+from graspdiagram.control.servo import SingleDemoServo
+from graspdiagram.errors import GraspDiagramError
+from graspdiagram.inbox import Inbox
+from graspdiagram.perception.grasp_net_system import GraspNetSystem, ModelSlot
+from graspdiagram.scenario import Scenario
+from graspdiagram.single_demo.monitor import AttemptMonitor, MonitorConfig
+from graspdiagram.single_demo.pipeline import SingleDemoConfig
+from graspdiagram.single_demo.supervisor import SingleDemoSupervisor, SupervisorConfig
+from graspdiagram.single_demo.trainer import BackgroundTrainer
+from graspdiagram.station import ports
+from graspdiagram.station.factory import make_station
+from graspdiagram.station.objects import object_info
+from graspdiagram.station.placement import model_of_instance
+
+TRUE_BODY_POSES = "true_body_poses"  # the hardware diagram's input for a rehearsal's judge
+COMMANDS = (ports.EE_POSE_COMMAND, ports.EE_TWIST_COMMAND, ports.EE_COMMAND_MODE, ports.GRIPPER_COMMAND)
+
+
+@dataclass
+class SingleDemoDiagram:
+    """The built diagram and handles on its parts (for runners, benches and tests)."""
+
+    diagram: Diagram
+    station: Diagram
+    supervisor: SingleDemoSupervisor
+    grasp_net: GraspNetSystem
+    servo: SingleDemoServo
+    monitor: AttemptMonitor
+    inbox: Inbox
+    slot: ModelSlot
+    trainer: BackgroundTrainer
+
+
+def build_single_demo_diagram(scenario: Scenario, trainer: BackgroundTrainer | None = None,
+                              config: SingleDemoConfig = SingleDemoConfig(),
+                              supervisor_config: SupervisorConfig = SupervisorConfig(),
+                              monitor_config: MonitorConfig = MonitorConfig(), instance: str | None = None,
+                              meshcat=None, hardware: bool = False, lcm=None,
+                              judged_body: int | None = None) -> SingleDemoDiagram:
+    """The single-demo diagram for the scenario's arm. In simulation the monitor judges the
+    object `instance` (default: the scenario's only object) by its true pose. On hardware (on
+    `lcm`, default the scenario's bus) the diagram exports the monitor's `true_body_poses`
+    input: a rehearsal against hwsim connects the simulated world's poses there and names the
+    object's body as `judged_body`; otherwise, and with no object, the monitor judges by the
+    gripper."""
+    trainer = trainer or BackgroundTrainer(config)
+    builder = DiagramBuilder()
+    station = builder.AddNamedSystem("station", make_station(
+        scenario, meshcat, hardware=hardware, render_on_demand=not hardware, body_poses=not hardware, lcm=lcm))
+    camera = station.wrist_camera
+    if camera is None:
+        raise GraspDiagramError("the single-demo servo needs the wrist camera; the scenario has none",
+                                "add cameras: {wrist: {...}} to the scenario (or leave cameras out for the default)")
+    slot = ModelSlot()
+    # The net runs with as many torch threads as training has: a scale-out task holds fewer CPUs.
+    grasp_net = builder.AddNamedSystem("grasp_net", GraspNetSystem(slot, period=1.0 / camera.fps,
+                                                                   threads=config.train.threads))
+    builder.Connect(station.GetOutputPort(ports.COLOR_IMAGE), grasp_net.GetInputPort(ports.COLOR_IMAGE))
+    servo = builder.AddNamedSystem("servo", SingleDemoServo((camera.width, camera.height), config.servo))
+    builder.Connect(grasp_net.GetOutputPort("activation"), servo.GetInputPort("activation"))
+    for name in (ports.EE_POSE, ports.CAMERA_POSE):
+        builder.Connect(station.GetOutputPort(name), servo.GetInputPort(name))
+
+    inbox = Inbox()
+    supervisor = builder.AddNamedSystem("supervisor", SingleDemoSupervisor(
+        inbox, trainer, slot, scenario.arm, station.X_GC, station.arm.max_width,
+        config.grasp_force, supervisor_config))
+    for name in (ports.EE_POSE, ports.COLOR_IMAGE):
+        builder.Connect(station.GetOutputPort(name), supervisor.GetInputPort(name))
+    builder.Connect(servo.GetOutputPort("status"), supervisor.GetInputPort("servo_status"))
+    for name in COMMANDS:
+        builder.Connect(servo.GetOutputPort(name), supervisor.GetInputPort("servo_" + name))
+        builder.Connect(supervisor.GetOutputPort(name), station.GetInputPort(name))
+    for name in ("attempt", "motion"):
+        builder.Connect(supervisor.GetOutputPort(name), servo.GetInputPort(name))
+
+    body, X_OG_reference = judged_body, None
+    instance = instance or (None if hardware else _only_object(list(station.objects)))
+    if instance is not None:
+        body = body if hardware else int(station.object_body(instance).index())
+        X_OG_reference = object_info(model_of_instance(scenario, instance)).X_OG_reference()
+    monitor = builder.AddNamedSystem("monitor", AttemptMonitor(body, X_OG_reference, monitor_config))
+    builder.Connect(servo.GetOutputPort("status"), monitor.GetInputPort("status"))
+    builder.Connect(grasp_net.GetOutputPort("activation"), monitor.GetInputPort("activation"))
+    for name in (ports.EE_POSE, ports.GRIPPER_STATE):
+        builder.Connect(station.GetOutputPort(name), monitor.GetInputPort(name))
+    if hardware:
+        builder.ExportInput(monitor.GetInputPort(ports.BODY_POSES), TRUE_BODY_POSES)
+    else:
+        builder.Connect(station.GetOutputPort(ports.BODY_POSES), monitor.GetInputPort(ports.BODY_POSES))
+    builder.Connect(monitor.GetOutputPort("results"), supervisor.GetInputPort("results"))
+
+    builder.ExportInput(station.GetInputPort(ports.FAULT_RESET), ports.FAULT_RESET)
+    builder.ExportOutput(station.GetOutputPort(ports.FAULT), ports.FAULT)
+    builder.ExportOutput(supervisor.GetOutputPort("status"), "status")
+    builder.ExportOutput(monitor.GetOutputPort("results"), "results")
+    builder.ExportOutput(servo.GetOutputPort("status"), "servo_status")
+    diagram = builder.Build()
+    diagram.set_name(f"single_demo_{scenario.arm}")
+    return SingleDemoDiagram(diagram, station, supervisor, grasp_net, servo, monitor, inbox, slot, trainer)
+
+
+def _only_object(names: list[str]) -> str | None:
+    """The one object the monitor judges (None in an empty scene: it judges by the gripper)."""
+    if len(names) > 1:
+        raise GraspDiagramError(f"the single-demo monitor judges one object; the scenario has {len(names)}",
+                                "pass instance= naming the object to judge")
+    return names[0] if names else None

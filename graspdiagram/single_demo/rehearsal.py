@@ -1,0 +1,54 @@
+"""A rehearsal of the single-demo diagram on hardware, in one process: the hardware diagram
+(make_station(hardware=True)) and graspdiagram hwsim share an in-process LCM bus (memq), so the
+diagram drives the simulated arm through the messages, wall-clock stamps, expiry and freshness
+checks it would use with a real arm, while the runner moves the objects in hwsim's world and
+the world's true poses judge the attempts (the hardware diagram never sees them otherwise)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.framework import DiagramBuilder
+
+from graspdiagram.hwsim.peer import TRUE_BODY_POSES as HWSIM_TRUE_BODY_POSES
+from graspdiagram.hwsim.peer import HwSim
+from graspdiagram.scenario import Scenario
+from graspdiagram.single_demo.diagram import TRUE_BODY_POSES, SingleDemoDiagram, build_single_demo_diagram
+from graspdiagram.single_demo.pipeline import SingleDemoConfig
+from graspdiagram.single_demo.runner import SimulatedWorld
+from graspdiagram.single_demo.trainer import BackgroundTrainer
+
+
+REHEARSAL_AGE_LIMIT = 1.0  # s: the least freshness limit of a rehearsal (see rehearsal_scenario)
+
+
+def rehearsal_scenario(scenario: Scenario) -> Scenario:
+    """The scenario with its freshness limits at least REHEARSAL_AGE_LIMIT. In one process the
+    simulation runs slower than real time and one step (a camera frame rendered, a network
+    forward) can hold the wall clock for 100 ms, which a real arm's 50 ms status limit would
+    take for a stopped driver; every other rule (stamps, expiry, modes, holds) stays."""
+    hw = scenario.hardware
+    return dataclasses.replace(scenario, hardware=dataclasses.replace(
+        hw, status_age_limit=max(hw.status_age_limit, REHEARSAL_AGE_LIMIT),
+        gripper_status_age_limit=max(hw.gripper_status_age_limit, REHEARSAL_AGE_LIMIT),
+        camera_age_limit=max(hw.camera_age_limit, REHEARSAL_AGE_LIMIT)))
+
+
+def build_rehearsal(scenario: Scenario, instance: str, trainer: BackgroundTrainer | None = None,
+                    config: SingleDemoConfig = SingleDemoConfig()) -> tuple[SingleDemoDiagram, SimulatedWorld]:
+    """The hardware single-demo diagram and hwsim (the scenario's arm, objects and cameras) on
+    one memq bus, in one outer diagram: (the single-demo diagram, the world to run). The
+    scenario's freshness limits are relaxed (rehearsal_scenario)."""
+    scenario = rehearsal_scenario(scenario)
+    lcm = DrakeLcm("memq://")
+    builder = DiagramBuilder()
+    hwsim = builder.AddNamedSystem("hwsim", HwSim(scenario, lcm=lcm))
+    body = int(hwsim.station.object_body(instance).index())
+    built = build_single_demo_diagram(scenario, trainer, config, instance=instance, hardware=True, lcm=lcm,
+                                      judged_body=body)
+    builder.AddNamedSystem("single_demo", built.diagram)
+    builder.Connect(hwsim.GetOutputPort(HWSIM_TRUE_BODY_POSES), built.diagram.GetInputPort(TRUE_BODY_POSES))
+    diagram = builder.Build()
+    diagram.set_name(f"rehearsal_{scenario.arm}")
+    return built, SimulatedWorld(diagram, hwsim.station)

@@ -1,0 +1,210 @@
+"""A simulated single-demo run: the one single-demo diagram simulated for a whole run while the
+world around it (the scripted operator, a person moving the object between attempts) acts.
+
+    runner = SingleDemoRunner(build_single_demo_diagram(scenario, trainer), scenario)
+    demo = runner.demonstrate("mug", X_OG)     # the operator's demonstration, played by the supervisor
+    training = runner.wait_trained()           # the diagram keeps running while the net trains
+    result = runner.attempt(X_WO)              # the person puts the mug at X_WO; the monitor judges
+
+The robot's side is the diagram (built once, never rebuilt); the runner only speaks into the
+supervisor's Inbox, moves the object between attempts (setting its pose, as the imitation
+session's person does) and advances the simulator until the supervisor answers.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import Diagram
+from tqdm import tqdm
+
+from graspdiagram.errors import GraspDiagramError
+from graspdiagram.scenario import Scenario
+from graspdiagram.single_demo.diagram import SingleDemoDiagram, build_single_demo_diagram
+from graspdiagram.single_demo.monitor import AttemptResult
+from graspdiagram.single_demo.operator import demonstration_script
+from graspdiagram.single_demo.pipeline import SingleDemoConfig
+from graspdiagram.single_demo.supervisor import Attempt, Demonstrate, Learn, Phase, SupervisorStatus
+from graspdiagram.station import ports
+from graspdiagram.station.objects import object_info
+from graspdiagram.station.placement import model_of_instance
+from graspdiagram.station.simulator import make_simulator
+from graspdiagram.values import Demonstration
+
+
+@dataclass(frozen=True)
+class RunnerConfig:
+    step_s: float = 0.1  # simulated seconds between looks at the supervisor
+    settle_s: float = 0.2  # after the object is put down
+    request_timeout_s: float = 120.0  # simulated seconds a demonstration or an attempt may take
+    train_timeout_s: float = 3600.0  # wall seconds training may take
+
+
+@dataclass
+class SimulatedWorld:
+    """Where the objects the runner moves live: `station` (a SimStation) inside `diagram`, the
+    diagram the runner simulates. Default: the single-demo diagram's own simulated station; in
+    a rehearsal, hwsim's station beside the hardware diagram (single_demo/rehearsal.py)."""
+
+    diagram: Diagram
+    station: Diagram
+
+
+class SingleDemoRunner:
+    """Runs demonstrations and attempts on one built single-demo diagram (simulation)."""
+
+    def __init__(self, built: SingleDemoDiagram, scenario: Scenario, config: RunnerConfig = RunnerConfig(),
+                 watched: bool = False, world: SimulatedWorld | None = None):
+        self.built, self.scenario, self.config, self.watched = built, scenario, config, watched
+        self.world = world or SimulatedWorld(built.diagram, built.station)
+        self.simulator = make_simulator(self.world.diagram, scenario, watched=watched)
+        self.root = self.simulator.get_mutable_context()
+        self._diagram_context = (self.root if self.world.diagram is built.diagram
+                                 else built.diagram.GetMyContextFromRoot(self.root))
+        self.station = self.world.station  # the simulated one, holding the objects
+        self._fault_reset(0.0)
+        self.simulator.Initialize()
+
+    @property
+    def time(self) -> float:
+        return self.root.get_time()
+
+    @property
+    def status(self) -> SupervisorStatus:
+        return self.built.diagram.GetOutputPort("status").Eval(self._diagram_context)
+
+    def _fault_reset(self, value: float) -> None:
+        port = self.built.diagram.GetInputPort(ports.FAULT_RESET)
+        port.FixValue(self._diagram_context, [value])
+
+    @property
+    def fault(self) -> str:
+        return self.built.diagram.GetOutputPort(ports.FAULT).Eval(self._diagram_context)
+
+    def start(self, timeout_s: float = 10.0) -> None:
+        """Until the robot's streams flow with no fault. A hardware station latches a fault while
+        its streams start; the runner presses reset (a rising edge every other step, as a person
+        would press it) until the fault clears, or gives up after `timeout_s` simulated s."""
+        end, pressed = self.time + timeout_s, False
+        while self.fault or self.time < self.config.step_s:
+            if self.time >= end:
+                raise GraspDiagramError(f"the robot reports a fault: {self.fault}",
+                                        "check that the arm (or graspdiagram hwsim) publishes its status")
+            pressed = not pressed and bool(self.fault)
+            self._fault_reset(1.0 if pressed else 0.0)
+            self._advance()
+        self._fault_reset(0.0)
+
+    def _station_context(self):
+        return self.station.GetMyMutableContextFromRoot(self.root)
+
+    def _advance(self, seconds: float | None = None) -> None:
+        self.simulator.AdvanceTo(self.time + (self.config.step_s if seconds is None else seconds))
+
+    def _request(self, request) -> SupervisorStatus:
+        """Hands `request` to the supervisor and waits until it is taken; raises on a refusal."""
+        taken, refused = self.status.requests, self.status.refusals
+        self.built.inbox.say(request)
+        while self.status.requests == taken:
+            self._advance()
+        status = self.status
+        if status.refusals > refused:
+            raise GraspDiagramError(f"the supervisor refused {type(request).__name__}: {status.message}",
+                                    "wait until it is ready (status.phase) and send the request again")
+        return status
+
+    def _run_until(self, done, what: str) -> SupervisorStatus:
+        end = self.time + self.config.request_timeout_s
+        while not done(self.status):
+            if self.time >= end:
+                raise GraspDiagramError(f"{what} did not finish in {self.config.request_timeout_s:.0f} simulated s "
+                                        f"(phase: {self.status.phase.value})", "see the log of graspdiagram.single_demo")
+            self._advance()
+        return self.status
+
+    def demonstrate(self, instance: str, X_OG: np.ndarray | None = None,
+                    camera_height: float = SingleDemoConfig.hover_camera_height,
+                    grasp_force: float = SingleDemoConfig.grasp_force, train: bool = True) -> Demonstration:
+        """The scripted operator demonstrates the grasp X_OG (default: the object's reference
+        grasp) on `instance`; returns the recorded demonstration once training has started (or,
+        with train=False, once it is recorded). Its extra["demo_lift_m"] is how far the
+        operator's own grasp raised the object."""
+        self.start()
+        model = model_of_instance(self.scenario, instance)
+        if X_OG is None:
+            X_OG = object_info(model).X_OG_reference()
+            if X_OG is None:
+                raise GraspDiagramError(f"object '{model}' has no reference grasp for the scripted operator",
+                                        "add reference_grasp to its object.yaml, or pass X_OG")
+        X_WO = self.station.object_pose(self._station_context(), instance)
+        robot = self.built.station  # the robot's own report of where its hand is
+        X_WG_now = robot.GetOutputPort(ports.EE_POSE).Eval(robot.GetMyContextFromRoot(self.root))
+        script = demonstration_script(X_WO, X_OG, X_WG_now, robot.X_GC, camera_height, robot.arm.max_width,
+                                      grasp_force)
+        z_rest = X_WO.translation()[2]
+        self._request(Demonstrate(object_info(model).name, script, train=train))
+        lift = 0.0
+        while self.status.phase == Phase.DEMONSTRATE:
+            self._advance()
+            lift = max(lift, self.station.object_pose(self._station_context(), instance).translation()[2] - z_rest)
+        status = self.status
+        if status.phase != (Phase.TRAIN if train else Phase.WAIT_DEMO):
+            raise GraspDiagramError(f"the demonstration ended in '{status.phase.value}': {status.message}",
+                                    "see the log of graspdiagram.single_demo")
+        demo = status.demonstration
+        demo.extra["demo_lift_m"] = float(lift)
+        return demo
+
+    def learn(self, demo: Demonstration) -> None:
+        """Trains on a demonstration recorded elsewhere (the meshcat operator's)."""
+        self._request(Learn(demo))
+
+    def wait_trained(self, progress: bool = False) -> dict:
+        """Simulates in real time (the robot holding, as it would) until the network is trained
+        and the arm is back at the start pose; returns the training record. Raises where the
+        supervisor turned the network down (its message says why)."""
+        trainer, wall_end = self.built.trainer, time.monotonic() + self.config.train_timeout_s
+        with tqdm(total=100, desc="training", unit="%", disable=not progress, mininterval=1.0) as bar:
+            while self.status.phase == Phase.TRAIN:
+                if time.monotonic() > wall_end:
+                    raise GraspDiagramError(f"training took over {self.config.train_timeout_s:.0f} s",
+                                            "train fewer iterations (--iterations)")
+                # Paced by sleeping, not by the simulator's real-time rate: a sleep lets the
+                # training thread have the interpreter (the simulator's pacing would hold it).
+                step_end = time.monotonic() + self.config.step_s
+                self._advance()
+                time.sleep(max(0.0, step_end - time.monotonic()))
+                done = int(100 * trainer.progress)
+                if done > bar.n:
+                    bar.set_postfix(loss=f"{trainer.loss:.4f}" if trainer.loss is not None else "-", refresh=False)
+                    bar.update(done - bar.n)
+        status = self._run_until(lambda s: s.phase != Phase.RETURN, "the return to the start pose")
+        if status.phase != Phase.READY:
+            raise GraspDiagramError(status.message, "demonstrate again")
+        return status.training
+
+    def place(self, instance: str, X_WO: RigidTransform) -> None:
+        """The person puts the object at X_WO (at rest) and lets it settle."""
+        self.station.set_object_pose(self._station_context(), instance, X_WO)
+        self._advance(self.config.settle_s)
+
+    def attempt(self, instance: str | None = None, X_WO: RigidTransform | None = None) -> AttemptResult:
+        """One attempt (after the person puts `instance` at X_WO, where given); its verdict."""
+        if X_WO is not None:
+            self.place(instance, X_WO)
+        done = len(self.status.results)
+        self._request(Attempt())
+        status = self._run_until(lambda s: len(s.results) > done, "the attempt")
+        self._run_until(lambda s: s.phase != Phase.RETURN, "the return to the start pose")
+        return status.results[-1]
+
+
+def record_demonstration(scenario: Scenario, instance: str, config: SingleDemoConfig = SingleDemoConfig(),
+                         X_OG: np.ndarray | None = None) -> Demonstration:
+    """Only the demonstration (no training): the single-demo diagram, run until the operator's
+    demonstration is recorded."""
+    runner = SingleDemoRunner(build_single_demo_diagram(scenario, config=config, instance=instance), scenario)
+    return runner.demonstrate(instance, X_OG, config.hover_camera_height, config.grasp_force, train=False)

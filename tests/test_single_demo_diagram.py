@@ -1,0 +1,150 @@
+"""The single-demo method as one diagram: the supervisor and the monitor with fixed inputs, and
+one simulated run (demonstrate, train in the background, the net swapped in, two attempts)."""
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.sensors import ImageRgba8U
+
+from graspdiagram.control.servo import Phase as ServoPhase
+from graspdiagram.control.servo import ServoStatus
+from graspdiagram.control.waypoints import Waypoint
+from graspdiagram.errors import GraspDiagramError
+from graspdiagram.inbox import Inbox
+from graspdiagram.learning.grasp_train import TrainConfig
+from graspdiagram.perception.grasp_net_system import GraspActivation, ModelSlot
+from graspdiagram.scenario import ObjectPlacement, Pose, Scenario
+from graspdiagram.single_demo.diagram import build_single_demo_diagram
+from graspdiagram.single_demo.monitor import AttemptMonitor
+from graspdiagram.single_demo.pipeline import SingleDemoConfig
+from graspdiagram.single_demo.rehearsal import build_rehearsal
+from graspdiagram.single_demo.runner import SingleDemoRunner
+from graspdiagram.single_demo.supervisor import Attempt, Demonstrate, Phase, SingleDemoSupervisor
+from graspdiagram.single_demo.trainer import BackgroundTrainer
+from graspdiagram.station import ports
+from graspdiagram.station.ports import EeCommandMode
+
+
+def _supervisor_context(inbox):
+    """The supervisor alone in a Simulator, its inputs fixed: (system, simulator, context)."""
+    supervisor = SingleDemoSupervisor(inbox, BackgroundTrainer(), ModelSlot(), "panda", RigidTransform(),
+                                      open_width=0.08, grasp_force=40.0)
+    simulator = Simulator(supervisor)
+    context = simulator.get_mutable_context()
+    supervisor.GetInputPort(ports.EE_POSE).FixValue(context, RigidTransform([0.5, 0.0, 0.4]))
+    supervisor.GetInputPort(ports.COLOR_IMAGE).FixValue(context, ImageRgba8U(64, 48))
+    supervisor.GetInputPort("servo_status").FixValue(context, ServoStatus())
+    supervisor.GetInputPort("results").FixValue(context, ())
+    supervisor.GetInputPort("servo_" + ports.EE_POSE_COMMAND).FixValue(context, RigidTransform())
+    supervisor.GetInputPort("servo_" + ports.EE_TWIST_COMMAND).FixValue(context, np.zeros(6))
+    supervisor.GetInputPort("servo_" + ports.EE_COMMAND_MODE).FixValue(context, EeCommandMode.TWIST)
+    supervisor.GetInputPort("servo_" + ports.GRIPPER_COMMAND).FixValue(context, [0.0, 40.0])
+    return supervisor, simulator, context
+
+
+def test_an_attempt_before_any_demonstration_is_refused_and_the_arm_holds():
+    inbox = Inbox()
+    supervisor, simulator, context = _supervisor_context(inbox)
+    inbox.say(Attempt())
+    simulator.AdvanceTo(0.05)
+    status = supervisor.GetOutputPort("status").Eval(context)
+    assert status.phase == Phase.WAIT_DEMO and status.requests == 1 and status.refusals == 1
+    assert "demonstrate first" in status.message
+    assert supervisor.GetOutputPort(ports.EE_COMMAND_MODE).Eval(context) == EeCommandMode.HOLD
+    assert supervisor.GetOutputPort("attempt").Eval(context) == -1  # the servo never started
+
+
+def test_a_demonstration_is_played_as_pose_commands_and_a_script_without_a_frame_is_refused():
+    inbox = Inbox()
+    supervisor, simulator, context = _supervisor_context(inbox)
+    X_WHover = RigidTransform([0.5, 0.0, 0.3])
+    inbox.say(Demonstrate("box", (Waypoint(1.0, X_WHover, 0.08, 40.0, "hover"),)))
+    simulator.AdvanceTo(0.05)
+    status = supervisor.GetOutputPort("status").Eval(context)
+    assert status.refusals == 1 and "no 'frame' segment" in status.message
+    script = (Waypoint(1.0, X_WHover, 0.08, 40.0, "frame"), Waypoint(1.0, RigidTransform([0.5, 0.0, 0.1]), 0.0, 40.0, "close"))
+    inbox.say(Demonstrate("box", script))
+    simulator.AdvanceTo(0.10)
+    status = supervisor.GetOutputPort("status").Eval(context)
+    assert status.phase == Phase.DEMONSTRATE
+    simulator.AdvanceTo(status.phase_start + 0.5)
+    assert supervisor.GetOutputPort(ports.EE_COMMAND_MODE).Eval(context) == EeCommandMode.POSE
+    assert np.allclose(supervisor.GetOutputPort(ports.EE_POSE_COMMAND).Eval(context).translation(), [0.5, 0.0, 0.3])
+    simulator.AdvanceTo(status.phase_start + 1.5)  # into "close": the second waypoint, the gripper shut
+    assert np.allclose(supervisor.GetOutputPort(ports.EE_POSE_COMMAND).Eval(context).translation(), [0.5, 0.0, 0.1])
+    assert supervisor.GetOutputPort(ports.GRIPPER_COMMAND).Eval(context)[0] == 0.0
+    assert supervisor.GetOutputPort("status").Eval(context).hover is not None  # the frame was taken
+    inbox.say(Attempt())  # while demonstrating: refused, not queued silently
+    simulator.AdvanceTo(status.phase_start + 1.6)
+    status = supervisor.GetOutputPort("status").Eval(context)
+    assert status.refusals == 2 and "busy (demonstrate)" in status.message
+
+
+def _monitor_context(object_z):
+    monitor = AttemptMonitor(object_body_index=1)
+    simulator = Simulator(monitor)
+    context = simulator.get_mutable_context()
+    monitor.GetInputPort(ports.EE_POSE).FixValue(context, RigidTransform([0.5, 0.0, 0.2]))
+    monitor.GetInputPort(ports.GRIPPER_STATE).FixValue(context, [0.03, 0.0, 40.0])
+    monitor.GetInputPort("activation").FixValue(context, GraspActivation())
+    monitor.GetInputPort(ports.BODY_POSES).FixValue(context, [RigidTransform(), RigidTransform([0.5, 0.0, object_z])])
+    return monitor, simulator, context
+
+
+def test_the_monitor_judges_a_lift_held_as_success_and_a_servo_failure_as_failure():
+    monitor, simulator, context = _monitor_context(0.02)
+    status_port = monitor.GetInputPort("status")
+    status_port.FixValue(context, ServoStatus(phase=ServoPhase.SERVO, attempt=0))
+    simulator.AdvanceTo(0.15)
+    monitor.GetInputPort(ports.BODY_POSES).FixValue(context, [RigidTransform(), RigidTransform([0.5, 0.0, 0.12])])
+    for phase in [ServoPhase.LIFT] * 3 + [ServoPhase.DONE] * 13:
+        status_port.FixValue(context, ServoStatus(phase=phase, attempt=0))
+        simulator.AdvanceTo(context.get_time() + 0.1)
+    results = monitor.GetOutputPort("results").Eval(context)
+    assert len(results) == 1 and results[0].outcome.success and results[0].attempt == 0
+    assert results[0].outcome.lift_height == pytest.approx(0.10)
+    # The next attempt: the servo fails; the verdict carries its reason.
+    status_port.FixValue(context, ServoStatus(phase=ServoPhase.FAILED, attempt=1, reason="lost object: gone"))
+    simulator.AdvanceTo(context.get_time() + 0.1)
+    results = monitor.GetOutputPort("results").Eval(context)
+    assert len(results) == 2 and not results[1].outcome.success and results[1].as_dict()["reason"] == "lost object: gone"
+
+
+@pytest.mark.slow
+def test_one_diagram_demonstrates_trains_in_the_background_and_grasps_twice():
+    scenario = Scenario(arm="panda", objects=[ObjectPlacement("small_box", pose=Pose([0.5, 0.0, 0.0], [0, 0, 20]))])
+    config = SingleDemoConfig(train=TrainConfig(iterations=150, eval_every=50))
+    built = build_single_demo_diagram(scenario, BackgroundTrainer(config), config)
+    runner = SingleDemoRunner(built, scenario)
+    with pytest.raises(GraspDiagramError, match="demonstrate first"):
+        runner.attempt()
+    demo = runner.demonstrate("small_box")
+    assert demo.extra["demo_lift_m"] > 0.03  # the demonstrator's own grasp worked
+    assert runner.status.phase == Phase.TRAIN and built.slot.get() is None  # no net yet, diagram running
+    t_trained = runner.time
+    info = runner.wait_trained()
+    assert info["init"] == "scratch" and info["val_accuracy"] > 0.9
+    assert built.slot.get() is not None and runner.time > t_trained  # swapped in while it ran
+    diagram_before = built.diagram
+    for xyz, yaw in (([0.45, 0.06, 0.0], 70), ([0.53, -0.05, 0.0], -40)):
+        result = runner.attempt("small_box", Pose(xyz, [0, 0, yaw]).to_rigid_transform())
+        assert result.outcome.success, result.as_dict()
+        assert result.outcome.position_error < 0.02
+    assert built.diagram is diagram_before and len(runner.status.results) == 2
+    assert [r.attempt for r in runner.status.results] == [0, 1]
+
+
+@pytest.mark.slow
+def test_the_same_diagram_on_the_hardware_station_demonstrates_through_hwsim_over_lcm():
+    """A rehearsal: the single-demo diagram built with hardware=True drives hwsim over an
+    in-process LCM bus; the operator's demonstration lifts the object in hwsim's world."""
+    scenario = Scenario(arm="panda", objects=[ObjectPlacement("small_box", pose=Pose([0.49, 0.0, 0.0], [0, 0, 0]))])
+    built, world = build_rehearsal(scenario, "small_box")
+    assert type(built.station).__name__ == "HardwareStation"
+    runner = SingleDemoRunner(built, scenario, world=world)
+    demo = runner.demonstrate("small_box", train=False)
+    assert runner.fault == ""
+    assert demo.extra["demo_lift_m"] > 0.03  # the commands reached hwsim's arm and gripper
+    assert demo.hover_rgb.shape == (480, 640, 3) and demo.hover_rgb.std() > 5  # a frame over LCM, not blank
+    assert demo.extra["hover_camera_height"] == pytest.approx(SingleDemoConfig.hover_camera_height, abs=0.01)
