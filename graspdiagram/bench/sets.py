@@ -9,7 +9,7 @@ bench reports on it and claims nothing about how it was used.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Literal
+from typing import Literal, Sequence
 
 from graspdiagram.errors import GraspDiagramError
 
@@ -84,6 +84,13 @@ class Chosen:
     objects: tuple[str, ...]
 
 
+def _listed(names: Sequence[str], shown: int = 6) -> str:
+    """The names, or for a long list the first few and how many more (a folder of 1000 models)."""
+    if len(names) <= shown:
+        return ", ".join(names)
+    return f"{', '.join(names[:shown])} and {len(names) - shown} more"
+
+
 def choose_set(sets: dict[str, SeededSet], name: str, offset: int, count: int,
                user_objects: list[str] | tuple[str, ...] | None = None,
                set_objects: tuple[str, ...] | None = None) -> Chosen:
@@ -95,7 +102,7 @@ def choose_set(sets: dict[str, SeededSet], name: str, offset: int, count: int,
     seeds = chosen.seeds.take(offset, count)
     if not user_objects:
         return Chosen(chosen.set, seeds, chosen.objects if set_objects is None else tuple(set_objects))
-    what = f"objects chosen by the user ({', '.join(user_objects)}), {chosen.seeds.describe()}"
+    what = f"objects chosen by the user ({_listed(user_objects)}), {chosen.seeds.describe()}"
     return Chosen(external_set(chosen.set.bench, "external", what), seeds, tuple(user_objects))
 
 

@@ -322,3 +322,21 @@ def add_obj_normals(src: Path, dst: Path) -> None:
     # Normals first: some OBJ readers resolve an index only against what they have read.
     out = [f"vn {n[0]:.6f} {n[1]:.6f} {n[2]:.6f}" for n in normals] + out
     write_text(Path(dst), "\n".join(out) + "\n")
+
+
+def obj_extent(path: Path, scale: np.ndarray = np.ones(3)) -> np.ndarray:
+    """The (3,) size of an OBJ's vertex bounding box, times `scale`."""
+    lines = Path(path).read_text(errors="replace").splitlines()
+    verts = np.array([[float(x) for x in ln.split()[1:4]] for ln in lines if ln.startswith("v ")])
+    return (verts.max(axis=0) - verts.min(axis=0)) * np.asarray(scale, float)
+
+
+def box_inertia(mass: float, size: np.ndarray) -> np.ndarray:
+    """(ixx, iyy, izz) of a solid box of `mass` and `size`, about its centre."""
+    x, y, z = np.asarray(size, float) ** 2
+    return mass / 12.0 * np.array([y + z, x + z, x + y])
+
+
+def is_physical_inertia(ixx: float, iyy: float, izz: float) -> bool:
+    """Positive principal moments that satisfy the triangle inequality (Drake simulates no other)."""
+    return min(ixx, iyy, izz) > 0 and ixx + iyy >= izz and iyy + izz >= ixx and ixx + izz >= iyy

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 import shutil
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -22,7 +23,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
 from graspdiagram.atomic import replacing
-from graspdiagram.data.meshes import add_obj_normals
+from graspdiagram.data.meshes import add_obj_normals, box_inertia, is_physical_inertia, obj_extent
 from graspdiagram.geometry import look_at
 from graspdiagram.scenario import TableConfig
 from graspdiagram.station.scene import (
@@ -88,10 +89,12 @@ def random_urdf_paths(indices: Sequence[int]) -> list[str]:
 
 
 def renderable_random_urdf(path: str) -> str:
-    """A copy of a random_urdfs model whose OBJ has normals, in the user's cache folder."""
+    """A copy of a random_urdfs model that Drake can render and simulate, in the user's cache
+    folder: its OBJ with normals, and its inertia, where not physical (pybullet's random_urdfs
+    all say ixx = iyy = 1, izz = 0 kg m^2 for 0.1 kg), that of a solid box of its mesh's size."""
     src = Path(path)
     cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    dst_dir = cache / "graspdiagram" / "random_urdfs_with_normals" / src.parent.name
+    dst_dir = cache / "graspdiagram" / "random_urdfs_simulable" / src.parent.name
     dst = dst_dir / src.name
     if not dst.is_file():
         dst_dir.mkdir(parents=True, exist_ok=True)
@@ -101,8 +104,28 @@ def renderable_random_urdf(path: str) -> str:
             elif f.suffix.lower() != ".urdf":
                 shutil.copyfile(f, dst_dir / f.name)
         with replacing(dst) as tmp:  # last: its presence means the folder is complete
-            shutil.copyfile(src, tmp)
+            Path(tmp).write_text(with_physical_inertia(src.read_text(), dst_dir))
     return str(dst)
+
+
+def with_physical_inertia(urdf: str, mesh_dir: Path) -> str:
+    """The URDF text with each link's unphysical <inertia> replaced by a solid box's of the
+    link's first mesh (its bounding box, scaled) and the link's mass."""
+    root = ET.fromstring(urdf)
+    for link in root.iter("link"):
+        inertia, mass, mesh = link.find("inertial/inertia"), link.find("inertial/mass"), link.find(".//mesh")
+        if inertia is None or mass is None or mesh is None:
+            continue
+        moments = [float(inertia.get(k, "0")) for k in ("ixx", "iyy", "izz")]
+        if is_physical_inertia(*moments):
+            continue
+        scale = np.array([float(v) for v in mesh.get("scale", "1 1 1").split()])
+        size = np.maximum(obj_extent(mesh_dir / mesh.get("filename"), scale), 1e-3)
+        for key, value in zip(("ixx", "iyy", "izz"), box_inertia(float(mass.get("value")), size)):
+            inertia.set(key, f"{value:.6g}")
+        for key in ("ixy", "ixz", "iyz"):
+            inertia.set(key, "0")
+    return ET.tostring(root, encoding="unicode")
 
 
 def generate_clutter_scene(
