@@ -20,16 +20,30 @@ from graspdiagram.single_demo.monitor import AttemptMonitor
 from graspdiagram.single_demo.pipeline import SingleDemoConfig
 from graspdiagram.single_demo.rehearsal import build_rehearsal
 from graspdiagram.single_demo.runner import SingleDemoRunner
-from graspdiagram.single_demo.supervisor import Attempt, Demonstrate, Phase, SingleDemoSupervisor
+from graspdiagram.single_demo.supervisor import Attempt, Demonstrate, Learn, Phase, SingleDemoSupervisor
 from graspdiagram.single_demo.trainer import BackgroundTrainer
 from graspdiagram.station import ports
 from graspdiagram.station.ports import EeCommandMode
+from graspdiagram.values import Demonstration
 
 
-def _supervisor_context(inbox):
+class _RecordingTrainer:
+    """Stands in for the BackgroundTrainer: records what it was asked to train, never finishes."""
+
+    def __init__(self):
+        self.started = []
+
+    def start(self, demo):
+        self.started.append(demo)
+
+    def result(self):
+        return None
+
+
+def _supervisor_context(inbox, trainer=None, slot=None):
     """The supervisor alone in a Simulator, its inputs fixed: (system, simulator, context)."""
-    supervisor = SingleDemoSupervisor(inbox, BackgroundTrainer(), ModelSlot(), "panda", RigidTransform(),
-                                      open_width=0.08, grasp_force=40.0)
+    supervisor = SingleDemoSupervisor(inbox, trainer or BackgroundTrainer(), slot or ModelSlot(), "panda",
+                                      RigidTransform(), open_width=0.08, grasp_force=40.0)
     simulator = Simulator(supervisor)
     context = simulator.get_mutable_context()
     supervisor.GetInputPort(ports.EE_POSE).FixValue(context, RigidTransform([0.5, 0.0, 0.4]))
@@ -79,6 +93,22 @@ def test_a_demonstration_is_played_as_pose_commands_and_a_script_without_a_frame
     simulator.AdvanceTo(status.phase_start + 1.6)
     status = supervisor.GetOutputPort("status").Eval(context)
     assert status.refusals == 2 and "busy (demonstrate)" in status.message
+
+
+def test_a_demonstration_recorded_elsewhere_is_learned_the_last_net_leaves_the_slot():
+    inbox, trainer, slot = Inbox(), _RecordingTrainer(), ModelSlot(object())
+    supervisor, simulator, context = _supervisor_context(inbox, trainer, slot)
+    demo = Demonstration(object_name="box", arm="panda", X_WHover=RigidTransform([0.5, 0.0, 0.3]).GetAsMatrix4(),
+                         X_WGrasp=np.eye(4), gripper_width=0.0, gripper_force=40.0,
+                         hover_rgb=np.zeros((48, 64, 3), np.uint8))
+    inbox.say(Learn(demo))
+    simulator.AdvanceTo(0.05)
+    status = supervisor.GetOutputPort("status").Eval(context)
+    assert status.phase == Phase.TRAIN and status.refusals == 0
+    assert trainer.started == [demo] and slot.get() is None
+    # The start pose keeps the hover's height and orientation, over the start point.
+    assert np.allclose(status.X_WStart.translation(), [0.49, 0.0, 0.3])
+    assert supervisor.GetOutputPort(ports.EE_COMMAND_MODE).Eval(context) == EeCommandMode.HOLD
 
 
 def _monitor_context(object_z):

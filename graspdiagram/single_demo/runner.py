@@ -4,7 +4,7 @@ world around it (the scripted operator, a person moving the object between attem
     runner = SingleDemoRunner(build_single_demo_diagram(scenario, trainer), scenario)
     demo = runner.demonstrate("mug", X_OG)     # the operator's demonstration, played by the supervisor
     training = runner.wait_trained()           # the diagram keeps running while the net trains
-    result = runner.attempt(X_WO)              # the person puts the mug at X_WO; the monitor judges
+    result = runner.attempt("mug", X_WO)       # the person puts the mug at X_WO; the monitor judges
 
 The robot's side is the diagram (built once, never rebuilt); the runner only speaks into the
 supervisor's Inbox, moves the object between attempts (setting its pose, as the imitation
@@ -160,6 +160,7 @@ class SingleDemoRunner:
 
     def learn(self, demo: Demonstration) -> None:
         """Trains on a demonstration recorded elsewhere (the meshcat operator's)."""
+        self.start()
         self._request(Learn(demo))
 
     def wait_trained(self, progress: bool = False) -> dict:
