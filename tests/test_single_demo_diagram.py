@@ -161,8 +161,8 @@ def test_one_diagram_demonstrates_trains_in_the_background_and_grasps_twice():
         result = runner.attempt("small_box", Pose(xyz, [0, 0, yaw]).to_rigid_transform())
         assert result.outcome.success, result.as_dict()
         assert result.outcome.position_error < 0.02
-    assert built.diagram is diagram_before and len(runner.status.results) == 2
-    assert [r.attempt for r in runner.status.results] == [0, 1]
+    assert built.diagram is diagram_before and len(runner.results) == 2
+    assert [r.attempt for r in runner.results] == [0, 1]
 
 
 @pytest.mark.slow

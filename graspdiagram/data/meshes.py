@@ -298,7 +298,7 @@ def add_obj_normals(src: Path, dst: Path) -> None:
     Keeps every other line (materials, groups, UVs) and each face's UV index.
     """
     lines = Path(src).read_text(errors="replace").splitlines()
-    verts = np.array([[float(x) for x in ln.split()[1:4]] for ln in lines if ln.startswith("v ")])
+    verts = _obj_vertices(lines)
     out, normals = [], []
     for ln in lines:
         if ln.startswith("vn "):
@@ -324,10 +324,14 @@ def add_obj_normals(src: Path, dst: Path) -> None:
     write_text(Path(dst), "\n".join(out) + "\n")
 
 
+def _obj_vertices(lines: list[str]) -> np.ndarray:
+    """(n, 3) vertex positions of an OBJ's lines."""
+    return np.array([[float(x) for x in ln.split()[1:4]] for ln in lines if ln.startswith("v ")])
+
+
 def obj_extent(path: Path, scale: np.ndarray = np.ones(3)) -> np.ndarray:
     """The (3,) size of an OBJ's vertex bounding box, times `scale`."""
-    lines = Path(path).read_text(errors="replace").splitlines()
-    verts = np.array([[float(x) for x in ln.split()[1:4]] for ln in lines if ln.startswith("v ")])
+    verts = _obj_vertices(Path(path).read_text(errors="replace").splitlines())
     return (verts.max(axis=0) - verts.min(axis=0)) * np.asarray(scale, float)
 
 

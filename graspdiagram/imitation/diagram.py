@@ -40,7 +40,6 @@ from graspdiagram.perception.self_mask import SelfMask, self_depth
 from graspdiagram.scenario import Scenario
 from graspdiagram.station import ports
 from graspdiagram.station.factory import make_station
-from graspdiagram.station.sim_station import camera_in_grasp_frame
 
 HAND_INSTANCE = "person_hand"
 
@@ -122,7 +121,7 @@ def build_imitation_diagram(scenario: Scenario, models: Models, config: Imitatio
                                                                     period=cfg.segment_period_s))
     builder.Connect(station.GetOutputPort(ports.COLOR_IMAGE), segmenter.GetInputPort("color_image"))
     builder.Connect(station.GetOutputPort(ports.DEPTH_IMAGE), segmenter.GetInputPort("depth_image"))
-    self_mask = builder.AddNamedSystem("self_mask", SelfMask(self_depth(camera_in_grasp_frame(scenario))))
+    self_mask = builder.AddNamedSystem("self_mask", SelfMask(self_depth(station.X_GC)))
     builder.Connect(station.GetOutputPort(ports.DEPTH_IMAGE), self_mask.GetInputPort("depth_image"))
     builder.Connect(self_mask.GetOutputPort("exclude_mask"), segmenter.GetInputPort("exclude_mask"))
     matcher = builder.AddNamedSystem("matcher", MatcherSystem(Matcher(models.store, models.cpcvv, cfg.matcher)))
@@ -153,7 +152,7 @@ def build_imitation_diagram(scenario: Scenario, models: Models, config: Imitatio
     for name in (ports.COLOR_IMAGE, ports.DEPTH_IMAGE, ports.CAMERA_POSE):
         builder.Connect(station.GetOutputPort(name), supervisor.GetInputPort(name))
 
-    motion = builder.AddNamedSystem("motion", motion_system_for(scenario, cfg.motion))
+    motion = builder.AddNamedSystem("motion", motion_system_for(scenario, cfg.motion, station.X_GC))
     builder.Connect(supervisor.GetOutputPort("motion_command"), motion.GetInputPort("motion_command"))
     builder.Connect(motion.GetOutputPort("motion_status"), supervisor.GetInputPort("motion_status"))
     builder.Connect(station.GetOutputPort(ports.EE_POSE), motion.GetInputPort(ports.EE_POSE))

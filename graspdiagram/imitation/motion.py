@@ -278,8 +278,11 @@ class MotionSystem(LeafSystem):
         return s
 
 
-def motion_system_for(scenario: Scenario, config: MotionConfig | None = None) -> MotionSystem:
-    """The motion system for the scenario's arm and wrist camera mounting; without a config,
+def motion_system_for(scenario: Scenario, config: MotionConfig | None = None,
+                      X_GC: RigidTransform | None = None) -> MotionSystem:
+    """The motion system for the scenario's arm and wrist camera mounting (X_GC: the station's,
+    e.g. a hardware station's calibrated mount; default the scenario's model); without a config,
     the views cover the scenario's placement workspace."""
     config = config or MotionConfig.over(scenario.placement.workspace)
-    return MotionSystem(camera_in_grasp_frame(scenario), arm_spec(scenario.arm).max_width, config)
+    X_GC = X_GC if X_GC is not None else camera_in_grasp_frame(scenario)
+    return MotionSystem(X_GC, arm_spec(scenario.arm).max_width, config)

@@ -76,6 +76,11 @@ class SingleDemoRunner:
     def status(self) -> SupervisorStatus:
         return self.built.diagram.GetOutputPort("status").Eval(self._diagram_context)
 
+    @property
+    def results(self) -> tuple[AttemptResult, ...]:
+        """The monitor's verdicts, one per ended attempt, in order."""
+        return self.built.diagram.GetOutputPort("results").Eval(self._diagram_context)
+
     def _fault_reset(self, value: float) -> None:
         port = self.built.diagram.GetInputPort(ports.FAULT_RESET)
         port.FixValue(self._diagram_context, [value])
@@ -196,11 +201,11 @@ class SingleDemoRunner:
         """One attempt (after the person puts `instance` at X_WO, where given); its verdict."""
         if X_WO is not None:
             self.place(instance, X_WO)
-        done = len(self.status.results)
         self._request(Attempt())
-        status = self._run_until(lambda s: len(s.results) > done, "the attempt")
-        self._run_until(lambda s: s.phase != Phase.RETURN, "the return to the start pose")
-        return status.results[-1]
+        # The supervisor leaves ATTEMPT on the monitor's verdict, then returns to the start pose.
+        self._run_until(lambda s: s.phase not in (Phase.ATTEMPT, Phase.RETURN),
+                        "the attempt and the return to the start pose")
+        return self.results[-1]
 
 
 def record_demonstration(scenario: Scenario, instance: str, config: SingleDemoConfig = SingleDemoConfig(),

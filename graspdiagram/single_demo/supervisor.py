@@ -112,7 +112,6 @@ class SupervisorStatus:
     training: dict | None = None  # the training record, once trained
     motion: DemoMotion = NO_MOTION
     attempt: int = -1  # the number last handed to the servo
-    results: tuple = ()  # AttemptResult of every attempt, in order
     reached_at: float | None = None  # when the arm came to the start pose (RETURN)
     history: tuple = ()  # (time, phase) transitions
 
@@ -186,12 +185,12 @@ class SingleDemoSupervisor(LeafSystem):
         elif s.phase == Phase.RETURN:
             s = self._return(context, s, t)
         elif s.phase == Phase.ATTEMPT:
-            results = self._results.Eval(context)
-            if len(results) > len(s.results) and results[-1].attempt == s.attempt:
+            results = self._results.Eval(context)  # the monitor's verdicts, one per ended attempt
+            if results and results[-1].attempt == s.attempt:
                 verdict = results[-1].as_dict()
                 s = self._go(s, Phase.RETURN, t, f"attempt {s.attempt}: "
                              + ("lifted and held" if verdict["success"] else verdict["reason"]),
-                             results=tuple(results), reached_at=None)
+                             reached_at=None)
         state.get_mutable_abstract_state(int(self._state)).set_value(s)
 
     def _answer(self, context, s: SupervisorStatus, request, t: float) -> SupervisorStatus:
