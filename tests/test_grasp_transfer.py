@@ -1,10 +1,15 @@
 """Grasp transfer: the stored grasp follows the object to where it was found, or is refused."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from graspdiagram.geometry import frame_from_axes
+from graspdiagram.imitation.grasp_clearance import struck_points
 from graspdiagram.imitation.grasp_transfer import GraspTransferConfig, limit_tilt, plan_grasp
+from graspdiagram.perception.segmentation.base import make_segment
+from graspdiagram.station.arms import GEN3
 from tests.box_scenes import (
     HAMMER,
     INTRINSICS,
@@ -12,6 +17,7 @@ from tests.box_scenes import (
     camera_above,
     learned_hammer,
     object_pose,
+    render,
     segment_of,
     top_grasp,
 )
@@ -93,7 +99,7 @@ def test_the_fingers_open_only_as_wide_as_the_object_is_across_plus_a_clearance(
 
 def test_a_grasp_a_few_millimetres_too_low_is_raised_clear_of_the_table():
     X_WO = object_pose(0.45, 0.0, 0.3)
-    # G 0.014 m up: the fingertips (0.012 past G) end 2 mm up, 3 mm under the 5 mm margin
+    # G 0.014 m up: the fingertips (0.011 past G on the 2F-85) end 3 mm up, 2 mm under the 5 mm margin
     low = learned_hammer(X_WO, camera_above((0.45, 0.0), 0.6), top_grasp(-0.03, 0.014))
     plan = _find(low, object_pose(0.5, 0.1, 1.0), camera_above((0.5, 0.1), 0.7))
     assert plan.ok, plan.reason
@@ -114,3 +120,52 @@ def test_a_leaning_approach_is_turned_upright_about_the_closing_axis():
     assert np.degrees(np.arccos(-ten[2, 2])) == pytest.approx(10.0) and ten[0, 2] > 0  # same side
     assert np.allclose(limit_tilt(X, None), X) and np.allclose(limit_tilt(X, 30.0), X)
     assert np.allclose(ten[:3, :3] @ ten[:3, :3].T, np.eye(3))
+
+
+def _with_neighbour(X_WO, neighbour, X_WN, X_WC):
+    """(segment of the hammer, depth) with another box-made object at X_WN in the same view."""
+    d_h, m_h = render(HAMMER, X_WO, X_WC)
+    d_n, m_n = render(neighbour, X_WN, X_WC)
+    depth = np.minimum(d_h, d_n)
+    mask = m_h & (d_h <= d_n)
+    rgb = np.zeros((INTRINSICS.height, INTRINSICS.width, 3), np.uint8)
+    rgb[mask] = (180, 60, 40)
+    return make_segment(mask, rgb, depth, INTRINSICS), depth
+
+
+def test_a_grasp_whose_palm_would_strike_a_tall_neighbour_moves_along_the_object_to_clear_it():
+    X_WO_reg = object_pose(0.45, 0.0, 0.0)
+    X_OtrueG = top_grasp(-0.03, 0.018)
+    obj = learned_hammer(X_WO_reg, camera_above((0.45, 0.0), 0.6), X_OtrueG)
+    X_WO = object_pose(0.5, 0.0, 0.0)  # the handle along +x, grasped at x = 0.47
+    tall = [((0.0, 0.0, 0.05), (0.02, 0.02, 0.05))]  # 10 cm high, beside the handle at the grasp
+    X_WN = object_pose(0.47, 0.055, 0.0)
+    X_WC = camera_above((0.5, 0.0), 0.6)
+    segment, depth = _with_neighbour(X_WO, tall, X_WN, X_WC)
+    config = GraspTransferConfig(gripper=GEN3.gripper)
+    rotation = aligned_rotation(obj, segment)
+    taught = plan_grasp(obj, segment, depth, INTRINSICS, X_WC, rotation, replace(config, clearance=None))
+    assert taught.ok and np.linalg.norm(taught.X_WG[:3, 3] - (X_WO @ X_OtrueG)[:3, 3]) < 0.003
+    plan = plan_grasp(obj, segment, depth, INTRINSICS, X_WC, rotation, config)
+    assert plan.ok, plan.reason
+    assert plan.details["struck_points_taught"] > 50  # the palm (130 mm across) on the 10 cm box
+    assert plan.details["struck_points"] <= config.clearance.free_points
+    # still across the handle (0.024 m; its head is 0.08 m), at most a little wider where turned
+    assert 0.02 < plan.details["width_across_m"] <= taught.details["width_across_m"] + config.clearance.max_extra_width
+    assert np.linalg.norm(plan.X_WG[:3, 3] - taught.X_WG[:3, 3]) <= 0.035
+    assert plan.X_WG[2, 3] == pytest.approx(taught.X_WG[2, 3])
+
+
+def test_struck_points_counts_what_lies_under_the_fingers_and_the_palm_only():
+    gripper = GEN3.gripper
+    X_WG = frame_from_axes(np.array([1.0, 0, 0]), np.array([0, -1.0, 0]), np.array([0, 0, -1.0]),
+                           np.array([0.5, 0.0, 0.02]))  # from above, closing along y
+    width = 0.04
+    beside_finger = [0.5, 0.5 * width + 0.005, 0.025]  # in the finger's footprint, above its tip
+    under_tip = [0.5, 0.5 * width + 0.005, 0.0]  # the same footprint, below the tip: not struck
+    palm_only = [0.5, 0.05, 0.07]  # beyond the finger, under the palm, above its face
+    low_beside = [0.5, 0.05, 0.05]  # beyond the finger, lower than the palm's face
+    far = [0.6, 0.0, 0.1]
+    points = np.array([beside_finger, under_tip, palm_only, low_beside, far])
+    hit = [struck_points(points[i:i + 1], X_WG, width, gripper, 0.0) for i in range(len(points))]
+    assert hit == [1, 0, 1, 0, 0]

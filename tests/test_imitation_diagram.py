@@ -65,3 +65,21 @@ def test_a_learn_with_no_hand_shown_is_refused_and_nothing_stored(tmp_path, monk
     row = session.learn("small_box")
     assert row.result == "refused" and "no hand seen" in row.message
     assert store.object_names() == []
+
+
+@pytest.mark.slow
+def test_an_object_model_without_a_card_is_pinched_where_the_camera_sees_it_and_learned(tmp_path, monkeypatch):
+    # pybullet's random objects carry no reference grasp: the person plans the pinch from the
+    # depth points it sees, which must not include the robot's own fingers in the view
+    from graspdiagram.simulated.scenes import random_urdf_paths, renderable_random_urdf
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    model = renderable_random_urdf(random_urdf_paths([206])[0])
+    built, person, session, store = _session(tmp_path, "text", objects=(model,), session=SessionConfig(attempts=1))
+    (instance,) = built.station.objects
+    session.arrange(person.teach_layout(instance, np.random.default_rng(1)))
+    row = session.learn(instance)
+    assert row.success, row.message
+    X_WO = built.station.object_pose(built.station.GetMyContextFromRoot(session.root), instance)
+    pinch_O = session.demonstrated[instance]  # the pinch centre in the object's frame
+    assert np.linalg.norm(pinch_O[:2]) < 0.06 and (X_WO.multiply(pinch_O))[2] < 0.08

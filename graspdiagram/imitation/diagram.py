@@ -21,7 +21,7 @@ the Inbox.
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
@@ -39,6 +39,7 @@ from graspdiagram.perception.segmentation.system import SegmenterSystem
 from graspdiagram.perception.self_mask import SelfMask, self_depth
 from graspdiagram.scenario import Scenario
 from graspdiagram.station import ports
+from graspdiagram.station.arms import arm_spec
 from graspdiagram.station.factory import make_station
 
 HAND_INSTANCE = "person_hand"
@@ -141,8 +142,10 @@ def build_imitation_diagram(scenario: Scenario, models: Models, config: Imitatio
         builder.Connect(station.GetOutputPort(ports.DEPTH_IMAGE), tracker.GetInputPort("depth_image"))
 
     registrar = store_registrar(models.store, encoder=models.encoder, segmenter=models.segmenter)
+    # grasps are planned for this arm's gripper (its fingers and palm in clutter)
+    transfer = replace(cfg.supervisor.transfer, gripper=arm_spec(scenario.arm).gripper)
     supervisor = builder.AddNamedSystem("supervisor", TaskSupervisor(models.store, registrar, intrinsics,
-                                                                     cfg.supervisor))
+                                                                     replace(cfg.supervisor, transfer=transfer)))
     builder.Connect(interpreter.GetOutputPort("command"), supervisor.GetInputPort("command"))
     builder.Connect(tracker.GetOutputPort("hand_landmarks"), supervisor.GetInputPort("hand_landmarks"))
     builder.Connect(segmenter.GetOutputPort("segments"), supervisor.GetInputPort("segments"))

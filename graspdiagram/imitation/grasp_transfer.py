@@ -27,8 +27,16 @@ import numpy as np
 
 from graspdiagram.errors import PerceptionError
 from graspdiagram.geometry import frame_from_axes, inverse, transform_points
+from graspdiagram.imitation.grasp_clearance import (
+    ClearanceConfig,
+    clearest_grasp,
+    obstacle_points_W,
+    target_mask,
+    width_across,
+)
 from graspdiagram.perception.size_cue import segment_points_C
 from graspdiagram.registration.grasp_from_hand import transfer_grasp
+from graspdiagram.station.arms import GripperEnvelope
 from graspdiagram.values import CameraIntrinsics, LearnedObject, Segment
 
 UP_W = np.array([0.0, 0.0, 1.0])  # the world's table normal (station/scene.py: W on the table top)
@@ -41,8 +49,7 @@ class GraspTransferConfig:
     max_reach: float = 0.80  # metres from the base (Panda 0.855, Gen3 0.902, less a margin)
     table_z: float = 0.0  # the table top's height in W
     table_margin: float = 0.005  # fingertips must stay this far above the table top
-    finger_depth: float = 0.012  # the fingertips reach this far past G along +Z_G (half a pad, a margin)
-    finger_thickness: float = 0.01  # each finger's outer face lies this far beyond its pad
+    gripper: GripperEnvelope = GripperEnvelope()  # the imitation diagram sets its arm's (default: the 2F-85)
     approach_distance: float = 0.10  # the pre-grasp pose backs off this far along -Z_G
     # The fingers open only as wide as the found object is across the closing axis (from its
     # depth points) plus this clearance on each side, so that in clutter they miss the
@@ -56,6 +63,9 @@ class GraspTransferConfig:
     # leaning more than this from straight down is turned upright about the closing axis
     # (None keeps the demonstrated lean). Chosen on the dev set (docs/results).
     max_tilt_deg: float | None = 0.0
+    # Where neighbours stand in the way of the fingers or the palm, a nearby grasp of the same
+    # object that clears them (grasp_clearance.py; None: the taught grasp as it is).
+    clearance: ClearanceConfig | None = field(default_factory=ClearanceConfig)
 
 
 @dataclass
@@ -163,11 +173,11 @@ def limit_tilt(X_WG: np.ndarray, max_tilt_deg: float | None) -> np.ndarray:
     return frame_from_axes(x_new, y, z_new, X_WG[:3, 3])
 
 
-def fingertips_W(X_WG: np.ndarray, width: float, config: GraspTransferConfig) -> np.ndarray:
+def fingertips_W(X_WG: np.ndarray, width: float, gripper: GripperEnvelope) -> np.ndarray:
     """The four outer corners of the two fingertips (4, 3), the gripper open at `width`."""
     y, z, o = X_WG[:3, 1], X_WG[:3, 2], X_WG[:3, 3]
-    half = 0.5 * width + config.finger_thickness
-    tip = o + config.finger_depth * z
+    half = 0.5 * width + gripper.finger_thickness
+    tip = o + gripper.tip_z * z
     return np.stack([tip + half * y, tip - half * y, o + half * y, o - half * y])
 
 
@@ -184,15 +194,29 @@ def plan_grasp(obj: LearnedObject, segment: Segment, depth: np.ndarray, intrinsi
         X_WG = limit_tilt(transfer_grasp(obj.grasp, X_WO), cfg.max_tilt_deg)
     except PerceptionError as err:
         return _refuse(f"{err.problem} ({err.fix})" if err.fix else err.problem)
+    target_W = transform_points(X_WC, segment_points_C(segment, depth, intrinsics))
+
+    def opening(across: float) -> float:  # how wide the fingers come down around the object
+        return min(float(obj.grasp.width), across + 2 * cfg.approach_clearance) if across > 0 else 0.0
+
+    details = {}
+    if cfg.clearance is not None:
+        exclude = target_mask(segment, depth.shape, cfg.clearance.target_dilation_px)
+        obstacles = obstacle_points_W(depth, intrinsics, X_WC, exclude, cfg.table_z, cfg.clearance)
+        clear = clearest_grasp(X_WG, target_W, obstacles, lambda a: opening(a) or float(obj.grasp.width),
+                               cfg.gripper, cfg.finger_band, cfg.clearance)
+        X_WG = clear.X_WG
+        details.update(struck_points=clear.struck, struck_points_taught=clear.struck_taught,
+                       clearance_yaw_deg=clear.yaw_deg, clearance_slide_m=clear.slide)
     back = np.eye(4)
     back[2, 3] = -cfg.approach_distance
     X_WPre = X_WG @ back
     base = np.asarray(cfg.base_W, float)
     reach = float(np.linalg.norm(X_WG[:3, 3] - base))
     reach_pre = float(np.linalg.norm(X_WPre[:3, 3] - base))
-    lowest = float(fingertips_W(X_WG, obj.grasp.width, cfg)[:, 2].min())
-    details = {"reach_m": reach, "pregrasp_reach_m": reach_pre, "lowest_fingertip_z": lowest,
-               "yaw": float(np.arctan2(X_WO[1, 0], X_WO[0, 0]))}
+    lowest = float(fingertips_W(X_WG, obj.grasp.width, cfg.gripper)[:, 2].min())
+    details.update(reach_m=reach, pregrasp_reach_m=reach_pre, lowest_fingertip_z=lowest,
+                   yaw=float(np.arctan2(X_WO[1, 0], X_WO[0, 0])))
     where = np.round(X_WG[:3, 3], 3).tolist()
     for label, r in (("the grasp", reach), ("the approach pose", reach_pre)):
         if r > cfg.max_reach:
@@ -213,20 +237,6 @@ def plan_grasp(obj: LearnedObject, segment: Segment, depth: np.ndarray, intrinsi
         return _refuse(f"the fingers would go {1000 * (floor - lowest):.1f} mm into the table (lowest "
                        f"fingertip at z = {1000 * lowest:.1f} mm, table top + margin at "
                        f"{1000 * floor:.1f} mm); teach {obj.name!r} with a grasp higher up", **details)
-    across = width_across(segment, depth, intrinsics, X_WC, X_WG, cfg.finger_band)
+    across = width_across(target_W, X_WG, cfg.finger_band)
     details["width_across_m"] = across
-    approach = min(float(obj.grasp.width), across + 2 * cfg.approach_clearance) if across > 0 else 0.0
-    return GraspPlan(True, "", X_WG, X_WPre, X_WO, float(obj.grasp.width), approach, across, details)
-
-
-def width_across(segment: Segment, depth: np.ndarray, intrinsics: CameraIntrinsics, X_WC: np.ndarray,
-                 X_WG: np.ndarray, band: float) -> float:
-    """How wide the segment is along the closing axis +Y_G where the fingers go: its depth points
-    within `band` of G along +X_G (2nd-98th percentile; 0 without enough points)."""
-    points_W = transform_points(X_WC, segment_points_C(segment, depth, intrinsics))
-    offsets = (points_W - X_WG[:3, 3]) @ X_WG[:3, :2]  # along +X_G, +Y_G
-    near = offsets[np.abs(offsets[:, 0]) < band, 1]
-    if len(near) < 20:
-        return 0.0
-    lo, hi = np.percentile(near, [2, 98])
-    return float(hi - lo)
+    return GraspPlan(True, "", X_WG, X_WPre, X_WO, float(obj.grasp.width), opening(across), across, details)

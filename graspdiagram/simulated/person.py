@@ -23,6 +23,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 
 from graspdiagram.errors import GraspDiagramError, PerceptionError
 from graspdiagram.geometry import inverse, transform_points
+from graspdiagram.perception.self_mask import self_depth
 from graspdiagram.scenario import Workspace
 from graspdiagram.simulated.hand import (
     HandPose,
@@ -173,14 +174,14 @@ class SimulatedPerson:
         self.plant.SetVelocities(plant_context, self.hand, np.zeros(self.plant.num_velocities(self.hand)))
 
     def _seen_points(self, station_context, intrinsics: CameraIntrinsics | None) -> np.ndarray:
-        """Points above the table in the wrist camera's depth image (only the taught object is
-        in view while teaching)."""
+        """Points above the table in the wrist camera's depth image, the robot's own fingers left
+        out (only the taught object is in view while teaching)."""
         if intrinsics is None:
             raise PerceptionError("the simulated person cannot plan a pinch without the wrist camera",
                                   "give the scenario a wrist camera")
         depth = self.station.GetOutputPort(ports.DEPTH_IMAGE).Eval(station_context).data[:, :, 0]
         X_WC = self.station.GetOutputPort(ports.CAMERA_POSE).Eval(station_context).GetAsMatrix4()
-        v, u = np.nonzero(np.isfinite(depth) & (depth > 0))
+        v, u = np.nonzero(np.isfinite(depth) & (depth > self_depth(self.station.X_GC)))
         points_W = transform_points(X_WC, intrinsics.backproject(u, v, depth[v, u]))
         return points_W[points_W[:, 2] > 0.004]
 

@@ -14,6 +14,20 @@ from graspdiagram.errors import ScenarioError
 
 
 @dataclass(frozen=True)
+class GripperEnvelope:
+    """The gripper's shape in its grasp frame G (+Z_G the approach, +Y_G the closing axis), as
+    grasp planning needs it: each finger a box beside its pad, the palm a box above the fingers.
+    Read off the gripper models' collision boxes (models/robots/*/)."""
+
+    finger_half_x: float = 0.011  # half a finger's width along +X_G
+    finger_thickness: float = 0.012  # a finger's outer face beyond its pad face, along +-Y_G
+    tip_z: float = 0.011  # the fingertips this far past G along +Z_G
+    palm_half_x: float = 0.02
+    palm_half_y: float = 0.065
+    palm_z: float = -0.044  # the palm's face toward the fingers, along +Z_G (negative: behind G)
+
+
+@dataclass(frozen=True)
 class ArmSpec:
     name: str
     arm_model: str  # relative to models/
@@ -30,6 +44,7 @@ class ArmSpec:
     finger_kp: float
     finger_kd: float
     pad_offset: float  # pad face to finger joint origin (m): width = 2 (q + pad_offset)
+    gripper: GripperEnvelope
     description: str
 
 
@@ -49,6 +64,10 @@ PANDA = ArmSpec(
     finger_kp=2000.0,
     finger_kd=600.0,
     pad_offset=0.0015,
+    # panda_hand.urdf: finger boxes 20 mm wide reaching 20.5 mm out from the pad and 8.5 mm past
+    # G; the hand's box 63 x 204 mm, its lower face 51 mm behind G
+    gripper=GripperEnvelope(finger_half_x=0.01, finger_thickness=0.0205, tip_z=0.0085,
+                            palm_half_x=0.0315, palm_half_y=0.102, palm_z=-0.051),
     description="Franka Emika Panda with Franka Hand and a wrist RealSense D435",
 )
 
@@ -68,6 +87,10 @@ GEN3 = ArmSpec(
     finger_kp=2000.0,
     finger_kd=900.0,
     pad_offset=0.0,
+    # gripper_2f85.urdf: finger boxes 22 x 12 mm reaching 11 mm past G; the palm box 40 x 130 mm,
+    # its lower face 44 mm behind G
+    gripper=GripperEnvelope(finger_half_x=0.011, finger_thickness=0.012, tip_z=0.011,
+                            palm_half_x=0.02, palm_half_y=0.065, palm_z=-0.044),
     description="Kinova Gen3 7-DoF with a Robotiq 2F-85-like gripper and the wrist vision module",
 )
 
