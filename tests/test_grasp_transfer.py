@@ -5,11 +5,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from graspdiagram.geometry import frame_from_axes
+from graspdiagram.geometry import frame_from_axes, inverse, transform_points
 from graspdiagram.imitation.grasp_clearance import struck_points
 from graspdiagram.imitation.grasp_transfer import GraspTransferConfig, limit_tilt, plan_grasp
 from graspdiagram.perception.segmentation.base import make_segment
+from graspdiagram.perception.size_cue import segment_points_C
+from graspdiagram.registration.grasp_from_hand import object_frame
 from graspdiagram.station.arms import GEN3
+from graspdiagram.values import LearnedObject, ParallelGrasp
 from tests.box_scenes import (
     HAMMER,
     INTRINSICS,
@@ -152,8 +155,12 @@ def test_a_grasp_whose_palm_would_strike_a_tall_neighbour_moves_along_the_object
     assert plan.details["struck_points"] <= config.clearance.free_points
     # still across the handle (0.024 m; its head is 0.08 m), at most a little wider where turned
     assert 0.02 < plan.details["width_across_m"] <= taught.details["width_across_m"] + config.clearance.max_extra_width
-    assert np.linalg.norm(plan.X_WG[:3, 3] - taught.X_WG[:3, 3]) <= 0.035
+    # moved along the handle toward the hammer's middle (not out to its end, where it would swing)
+    middle = transform_points(X_WC, segment_points_C(segment, depth, INTRINSICS)).mean(axis=0)
+    assert np.linalg.norm(plan.X_WG[:3, 3] - taught.X_WG[:3, 3]) <= 0.05
+    assert abs(plan.X_WG[0, 3] - middle[0]) <= abs(taught.X_WG[0, 3] - middle[0]) + 0.01
     assert plan.X_WG[2, 3] == pytest.approx(taught.X_WG[2, 3])
+    assert "to clear a neighbour" in plan.adjustments() and taught.adjustments() == ""
 
 
 def test_struck_points_counts_what_lies_under_the_fingers_and_the_palm_only():
@@ -169,3 +176,31 @@ def test_struck_points_counts_what_lies_under_the_fingers_and_the_palm_only():
     points = np.array([beside_finger, under_tip, palm_only, low_beside, far])
     hit = [struck_points(points[i:i + 1], X_WG, width, gripper, 0.0) for i in range(len(points))]
     assert hit == [1, 0, 1, 0, 0]
+
+
+def test_a_grasp_the_taught_opening_could_not_go_round_is_turned_by_the_matchers_ambiguity():
+    # A box 0.03 x 0.09 m taught with a pinch across its width: if the Matcher's rotation is a
+    # quarter turn off (a near-symmetric outline), the transferred grasp closes along its length,
+    # 0.09 m > the 0.05 m the person's fingers opened; the plan turns it back.
+    box = [((0.0, 0.0, 0.02), (0.045, 0.015, 0.02))]
+    X_WO_reg = object_pose(0.45, 0.0, 0.4)
+    X_WC_reg = camera_above((0.45, 0.0), 0.6)
+    segment, depth = segment_of(box, X_WO_reg, X_WC_reg)
+    X_WO = object_frame(transform_points(X_WC_reg, segment_points_C(segment, depth, INTRINSICS)))
+    X_OG = inverse(X_WO) @ X_WO_reg @ top_grasp(0.0, 0.03)  # the closing axis across the width
+    K = INTRINSICS
+    obj = LearnedObject("box", np.zeros(4, np.float32), segment.crop_rgb, segment.crop_mask, segment.principal_axis,
+                        grasp=ParallelGrasp(X_OG, 0.05),
+                        extra={"X_WO": X_WO.tolist(), "X_WC_object": X_WC_reg.tolist(),
+                               "intrinsics": [K.width, K.height, K.fx, K.fy, K.cx, K.cy]})
+    X_WO_new = object_pose(0.5, 0.05, 1.1)
+    X_WC = camera_above((0.5, 0.05), 0.6)
+    found, depth = segment_of(box, X_WO_new, X_WC)
+    right = plan_grasp(obj, found, depth, INTRINSICS, X_WC, aligned_rotation(obj, found))
+    assert right.ok and "rotation_turned_deg" not in right.details
+    assert right.details["width_across_m"] == pytest.approx(0.03, abs=0.004)
+    wrong = plan_grasp(obj, found, depth, INTRINSICS, X_WC, aligned_rotation(obj, found) + np.pi / 2)
+    assert wrong.ok and abs(wrong.details["rotation_turned_deg"]) == 90.0
+    assert wrong.details["width_across_m"] == pytest.approx(0.03, abs=0.004)
+    assert abs(wrong.X_WG[:3, 1] @ right.X_WG[:3, 1]) > 0.99  # the same closing axis
+    assert "did not go round it" in wrong.adjustments()

@@ -39,6 +39,9 @@ def register(sub, bench_sub) -> None:
                             "clips); espeak: synthesise every request; text: no speech recognition")
     bench.add_argument("--size-cue", choices=["on", "off"], default="off",
                        help="turn away matches whose metric size from depth differs from the stored one")
+    bench.add_argument("--grasp-clearance", choices=["on", "off"], default="on",
+                       help="move a grasp whose fingers or palm would strike a neighbour to a nearby one "
+                            "that clears it (off: the transferred grasp as it is)")
     bench.add_argument("--plot", type=Path, help="PNG: confusion matrix and per-object success "
                                                  "(default: beside the JSON file)")
     add_json_option(bench, "the results", required=True)
@@ -94,7 +97,6 @@ def run_bench_imitation(args: argparse.Namespace) -> int:
 
     from graspdiagram.bench.imitation import ImitationBenchConfig, run_imitation_bench
     from graspdiagram.imitation.diagram import ImitationConfig
-    from graspdiagram.imitation.supervisor import SupervisorConfig
     from graspdiagram.scenario import scenario_from
     from graspdiagram.simulated.voice import VoiceMode
     from graspdiagram.store import ObjectStore
@@ -110,17 +112,26 @@ def run_bench_imitation(args: argparse.Namespace) -> int:
     voice = person_voice(args.voice)
     config = ImitationBenchConfig(trials=args.trials, clutter=args.clutter, unlearned=args.unlearned,
                                   voice=VoiceMode(args.voice),
-                                  imitation=ImitationConfig(supervisor=SupervisorConfig(size_cue=args.size_cue == "on")))
+                                  imitation=ImitationConfig(supervisor=supervisor_config(args)))
     plot = args.plot or (Path(args.json).with_suffix(".png") if args.json not in (None, "-") else None)
     with tempfile.TemporaryDirectory(prefix="graspdiagram-imitation-") as tmp:
         store = ObjectStore(Path(tmp) / "objects.db")
         models = load_models(store, args.voice)
         report = run_imitation_bench(base, chosen, learned, models, config, manifest=voice.manifest,
                                      synthesize=voice.synthesize, progress=sys.stderr.isatty(), plot=plot)
-    report["size_cue"] = args.size_cue
+    report.update(size_cue=args.size_cue, grasp_clearance=args.grasp_clearance)
     out.say(format_summary(report))
     out.write(report)
     return 0
+
+
+def supervisor_config(args: argparse.Namespace):
+    """The task supervisor's settings that bench imitation's options choose."""
+    from graspdiagram.imitation.grasp_transfer import GraspTransferConfig
+    from graspdiagram.imitation.supervisor import SupervisorConfig
+
+    transfer = GraspTransferConfig() if args.grasp_clearance == "on" else GraspTransferConfig(clearance=None)
+    return SupervisorConfig(size_cue=args.size_cue == "on", transfer=transfer)
 
 
 def format_summary(report: dict) -> str:

@@ -12,7 +12,9 @@ object is struck by the palm even when the fingers pass.
 The candidates are the grasp turned about the vertical through G by a few angles and slid along
 +X_G (the fingers' width direction, where a long object can be held anywhere along itself) by a
 few centimetres, each kept only where the target still lies between the fingers (enough target
-points in the fingers' band) and is not much wider across than the taught grasp's. The one with
+points in the fingers' band) about as wide across as at the taught grasp (not much wider, and
+not a thin edge or part of it), and not much farther from the object's middle than taught (held
+far off its middle, an object swings down about the pads as it rises). The one with
 the fewest struck points wins; among equals the one closest to the taught grasp.
 """
 
@@ -40,11 +42,18 @@ class ClearanceConfig:
     obstacle_max_height: float = 0.30  # m above the table: higher points are the robot itself
     target_dilation_px: int = 4  # the target's mask grown by this (its edge pixels are its own)
     free_points: int = 5  # this many struck points or fewer count as clear (depth noise)
-    max_extra_width: float = 0.01  # m: a candidate may find the object this much wider across
+    # A candidate must find the object about as wide across as the taught grasp does: at most
+    # this much wider (m), and at least this share of it (not a wheel or an edge of the object)
+    max_extra_width: float = 0.01
+    min_width_share: float = 0.6
+    # A grasp far from the object's middle lets it swing down about the fingers' pads as it rises:
+    # a slide may take G at most this much (m) farther from the middle (along +X_G) than taught
+    max_slide_away: float = 0.01
     stride: int = 2  # every stride-th pixel of the depth image
-    # deviation cost: one unit per this much turn or slide
+    # deviation cost: one unit per this much turn or slide (a turn about G keeps the grasp point
+    # where the person pinched; a slide moves it)
     yaw_unit_deg: float = 15.0
-    slide_unit: float = 0.01
+    slide_unit: float = 0.005
 
 
 @dataclass(frozen=True)
@@ -121,6 +130,8 @@ def clearest_grasp(X_WG: np.ndarray, target_W: np.ndarray, obstacles_W: np.ndarr
     `across` wide; band: how far along +X_G the fingers reach (width_across)."""
     cfg = config or ClearanceConfig()
     across0 = width_across(target_W, X_WG, band)
+    middle = target_W.mean(axis=0) if len(target_W) else X_WG[:3, 3]
+    off_middle0 = abs((X_WG[:3, 3] - middle) @ X_WG[:3, 0])
     taught = struck_points(obstacles_W, X_WG, opening(across0), gripper, cfg.margin)
     best = Clearance(X_WG, taught, taught, 0.0, 0.0, across0)
     best_key = (max(taught - cfg.free_points, 0), 0.0)
@@ -131,8 +142,11 @@ def clearest_grasp(X_WG: np.ndarray, target_W: np.ndarray, obstacles_W: np.ndarr
             if yaw == 0.0 and slide == 0.0:
                 continue
             X = _turned(X_WG, yaw, slide)
+            if abs((X[:3, 3] - middle) @ X_WG[:3, 0]) > off_middle0 + cfg.max_slide_away:
+                continue
             across = width_across(target_W, X, band)
-            if across <= 0.0 or (across0 > 0.0 and across > across0 + cfg.max_extra_width):
+            if across <= 0.0 or (across0 > 0.0 and not cfg.min_width_share * across0 <= across
+                                 <= across0 + cfg.max_extra_width):
                 continue
             n = struck_points(obstacles_W, X, opening(across), gripper, cfg.margin)
             key = (max(n - cfg.free_points, 0), abs(yaw) / cfg.yaw_unit_deg + abs(slide) / cfg.slide_unit)

@@ -14,6 +14,12 @@ segment the new X_WO is rebuilt the way registration built it:
 Then X_WG = X_WO X_OG (grasp_from_hand.transfer_grasp), and the approach (pre-grasp) pose backs
 off along the stored grasp's approach axis -Z_G: the approach the person's hand came from.
 
+Two checks against the found object's depth points follow. Where the object is wider across the
+closing axis than the person's fingers opened, the Matcher's rotation is taken to be a quarter or
+half turn off (a near-symmetric outline) and the first of those turns whose grasp fits is used.
+Where a neighbour stands in the way of the fingers or the palm, grasp_clearance.py picks the
+nearest grasp of the same object that clears it.
+
 A plan the arm cannot carry out is refused with a reason (a GraspPlan with ok False, not an
 exception): G or the pre-grasp out of the arm's reach (distance from the arm's base), or a
 fingertip below the table top plus a margin by more than `max_raise` (less is raised clear).
@@ -80,7 +86,19 @@ class GraspPlan:
     width: float = 0.0  # the stored grasp's opening width (metres)
     approach_width: float = 0.0  # how wide to open on the way in (0: the gripper's widest)
     object_width: float = 0.0  # the found object's width across the closing axis, from depth (0: unknown)
-    details: dict = field(default_factory=dict)  # reach, lowest fingertip z, yaw
+    details: dict = field(default_factory=dict)  # reach, lowest fingertip z, yaw, adjustments
+
+    def adjustments(self) -> str:
+        """What the plan changed from the grasp as transferred, in words ("" for nothing)."""
+        d, said = self.details, []
+        if d.get("rotation_turned_deg"):
+            said.append(f"turned {d['rotation_turned_deg']:+.0f} deg (the taught opening did not go round it)")
+        if d.get("clearance_yaw_deg") or d.get("clearance_slide_m"):
+            said.append(f"turned {d['clearance_yaw_deg']:+.0f} deg and slid {100 * d['clearance_slide_m']:+.0f} cm "
+                        f"to clear a neighbour ({d['struck_points_taught']} -> {d['struck_points']} points in the way)")
+        if d.get("raised_m"):
+            said.append(f"raised {1000 * d['raised_m']:.0f} mm clear of the table")
+        return "; ".join(said)
 
 
 def _refuse(reason: str, **details) -> GraspPlan:
@@ -189,17 +207,33 @@ def plan_grasp(obj: LearnedObject, segment: Segment, depth: np.ndarray, intrinsi
     if obj.grasp is None:
         return _refuse(f"no grasp was stored for {obj.name!r}; teach it again")
     X_WC = X_WC.GetAsMatrix4() if hasattr(X_WC, "GetAsMatrix4") else np.asarray(X_WC, float)
+    target_W = transform_points(X_WC, segment_points_C(segment, depth, intrinsics))
+
+    def frames(turn: float) -> tuple[np.ndarray, np.ndarray]:  # X_WO, X_WG with the rotation turned
+        X_WO = found_object_frame(obj, segment, depth, intrinsics, X_WC, rotation + turn)
+        return X_WO, limit_tilt(transfer_grasp(obj.grasp, X_WO), cfg.max_tilt_deg)
+
+    def fits(X_WG: np.ndarray) -> bool:  # the person's opening could have gone round the object there
+        return 0 < width_across(target_W, X_WG, cfg.finger_band) <= obj.grasp.width
+
+    details = {}
     try:
-        X_WO = found_object_frame(obj, segment, depth, intrinsics, X_WC, rotation)
-        X_WG = limit_tilt(transfer_grasp(obj.grasp, X_WO), cfg.max_tilt_deg)
+        X_WO, X_WG = frames(0.0)
+        # A near-symmetric outline can turn the Matcher's rotation by a quarter or half turn; the
+        # person's pinch went round the object, so a grasp whose opening cannot is turned to the
+        # first of those that can (none can, e.g. a rim grasp: as transferred).
+        if not fits(X_WG):
+            for turn in (np.pi / 2, -np.pi / 2, np.pi):
+                candidate = frames(turn)
+                if fits(candidate[1]):
+                    (X_WO, X_WG), details["rotation_turned_deg"] = candidate, float(np.degrees(turn))
+                    break
     except PerceptionError as err:
         return _refuse(f"{err.problem} ({err.fix})" if err.fix else err.problem)
-    target_W = transform_points(X_WC, segment_points_C(segment, depth, intrinsics))
 
     def opening(across: float) -> float:  # how wide the fingers come down around the object
         return min(float(obj.grasp.width), across + 2 * cfg.approach_clearance) if across > 0 else 0.0
 
-    details = {}
     if cfg.clearance is not None:
         exclude = target_mask(segment, depth.shape, cfg.clearance.target_dilation_px)
         obstacles = obstacle_points_W(depth, intrinsics, X_WC, exclude, cfg.table_z, cfg.clearance)

@@ -338,7 +338,7 @@ class TaskSupervisor(LeafSystem):
             if not plan.ok:
                 return self._end(s, t, Result.REFUSED,
                                  f"found {req.name!r} but will not grasp it: {plan.reason}", plan=plan)
-            s = self._step_done(s, t)
+            s = self._step_done(s, t, plan.adjustments())
             return self._go(s, Phase.GRASP, t, self._command_for(s, Motion.GRASP, plan=plan))
         if s.phase is Phase.GRASP:
             done, status = self._motion_done(s, context, t)
