@@ -51,3 +51,23 @@ def test_the_station_drives_hwsim_in_another_process(tmp_path, arm):
     assert result["color"] == [640, 480] and 0.2 < result["depth_centre"] < 0.5, result
     if arm == "panda":
         assert result["latency_ms"]["n"] > 50 and result["latency_ms"]["median"] < 50, result
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(_namespace_reason() is not None, reason=str(_namespace_reason()))
+def test_a_single_demo_bench_runs_against_hwsim_in_another_process(tmp_path):
+    # bench single-demo --hwsim-process: hwsim is started as a child process; the object is put
+    # down and judged over hwsim's world channel, the arm driven over LCM only
+    out = tmp_path / "bench.json"
+    python = sys.executable
+    script = (f"{NAMESPACE_SETUP} && {python} -m graspdiagram.cli bench single-demo --arm panda --set dev "
+              f"--trials 1 --objects mug --iterations 100 --hwsim-process --json {out}")
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    run = subprocess.run(["unshare", "-n", "sh", "-c", script], cwd=REPO, env=env, capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    result = json.loads(out.read_text())
+    assert result["station"] == "hardware station against hwsim in another process over LCM"
+    (row,) = result["rows"]
+    assert row["lift_height"] is not None  # judged on the world's true poses, from the other process
+    assert row["phase"] in ("done", "failed") and row["sim_seconds"] > 0

@@ -19,12 +19,14 @@ worker ran it.
 from __future__ import annotations
 
 import dataclasses
+import enum
 
 import numpy as np
 import torch
 
 from graspdiagram.bench.common import machine_info, median
 from graspdiagram.bench.sets import Chosen, grasp_sets
+from graspdiagram.hwsim.process import hwsim_process
 from graspdiagram.learning.grasp_train import TrainConfig
 from graspdiagram.learning.reptile import ReptileConfig
 from graspdiagram.perception.grasp_net_system import analyse
@@ -32,7 +34,7 @@ from graspdiagram.scaleout import IN_PROCESS, Job, Pool, Resources, in_process
 from graspdiagram.scenario import ObjectPlacement, Pose, RandomPlacement, Scenario, Workspace
 from graspdiagram.single_demo.diagram import build_single_demo_diagram
 from graspdiagram.single_demo.pipeline import SingleDemoConfig
-from graspdiagram.single_demo.rehearsal import build_rehearsal
+from graspdiagram.single_demo.rehearsal import build_process_rehearsal, build_rehearsal, rehearsal_scenario
 from graspdiagram.single_demo.runner import SingleDemoRunner, record_demonstration
 from graspdiagram.single_demo.trainer import BackgroundTrainer
 from graspdiagram.values import Demonstration
@@ -62,15 +64,22 @@ def object_trials(shared: tuple[Scenario, SingleDemoConfig, list[Demonstration],
     """A job: object k in one diagram: demonstrated, trained (Reptile-initialised from the
     demonstrations before it) while the diagram runs, then `trials` [(i, x, y, turn)]: its
     training record and one row per trial. Rehearsed: the hardware diagram against hwsim."""
-    base, config, demos, rehearse = shared
+    base, config, demos, station = shared
     scenario = dataclasses.replace(base, objects=[ObjectPlacement(name, pose=DEMO_POSE)],
                                    placement=RandomPlacement(workspace=TRIAL_AREA))
     trainer = BackgroundTrainer(config, earlier=demos[:k], seed=seed)
-    if rehearse:
+    if station is BenchStation.HWSIM_PROCESS:
+        with hwsim_process(rehearsal_scenario(scenario)):
+            built, world = build_process_rehearsal(scenario, name, trainer, config)
+            return _run_object(SingleDemoRunner(built, scenario, world=world), name, config, trials)
+    if station is BenchStation.REHEARSAL:
         built, world = build_rehearsal(scenario, name, trainer, config)
-        runner = SingleDemoRunner(built, scenario, world=world)
-    else:
-        runner = SingleDemoRunner(build_single_demo_diagram(scenario, trainer, config, instance=name), scenario)
+        return _run_object(SingleDemoRunner(built, scenario, world=world), name, config, trials)
+    runner = SingleDemoRunner(build_single_demo_diagram(scenario, trainer, config, instance=name), scenario)
+    return _run_object(runner, name, config, trials)
+
+
+def _run_object(runner: SingleDemoRunner, name: str, config: SingleDemoConfig, trials: list) -> dict:
     runner.demonstrate(name, camera_height=config.hover_camera_height, grasp_force=config.grasp_force)
     info = runner.wait_trained()
     info["frame_ms"] = frame_forward_ms(runner.built.slot.get(), runner.status.demonstration.hover_rgb)
@@ -83,14 +92,24 @@ def object_trials(shared: tuple[Scenario, SingleDemoConfig, list[Demonstration],
     return {"training": info, "rows": rows}
 
 
+class BenchStation(enum.Enum):
+    """Which station each object's diagram runs on."""
+
+    SIMULATED = "simulated"
+    REHEARSAL = "hardware station against hwsim over memq (rehearsal, one process)"
+    HWSIM_PROCESS = "hardware station against hwsim in another process over LCM"
+
+
 def bench_single_demo(base: Scenario, trials: int, chosen: Chosen, iterations: int = 2000,
-                      progress: bool = True, pool: Pool | None = None, rehearse: bool = False) -> dict:
+                      progress: bool = True, pool: Pool | None = None,
+                      station: BenchStation = BenchStation.SIMULATED) -> dict:
     """Object k trains with seed chosen.seeds[k]; the trial placements draw from chosen.seeds[0].
     `base` gives the arm, table and Drake configs; its objects are replaced. The
     demonstrations and the objects' diagrams are `pool`'s jobs (default: in-process); on Ray
-    each job trains with its task's CPUs as torch threads. `rehearse`: each object's diagram
-    runs on the hardware station against hwsim over an in-process LCM bus (the demonstrations
-    for the other objects' training stay simulated)."""
+    each job trains with its task's CPUs as torch threads. `station`: each object's diagram runs
+    on the simulated station, or on the hardware station against hwsim over an in-process bus
+    (memq) or in another process on the scenario's bus (the demonstrations for the other
+    objects' training stay simulated)."""
     pool = pool or in_process()
     arm = base.arm
     objects, seed = list(chosen.objects), chosen.seeds.start
@@ -110,8 +129,9 @@ def bench_single_demo(base: Scenario, trials: int, chosen: Chosen, iterations: i
         trials_of[objects[i % len(objects)]].append((i, float(x), float(y), float(turn)))
     jobs = [Job(f"object-{k:03d}", (k, name, chosen.seeds[k], trials_of[name]), size=1 + len(trials_of[name]))
             for k, name in enumerate(objects)]
-    done = pool.map(object_trials, jobs, shared=(base, config, demos, rehearse), journal="objects",
-                    journal_extra={"torch_threads": config.train.threads, "rehearse": rehearse}, desc=f"{arm}: train + grasp trials",
+    done = pool.map(object_trials, jobs, shared=(base, config, demos, station), journal="objects",
+                    journal_extra={"torch_threads": config.train.threads, "station": station.name},
+                    desc=f"{arm}: train + grasp trials",
                     unit="step", progress=progress)
     per_object = [d["training"] for d in done]
     rows = sorted((row for d in done for row in d["rows"]), key=lambda r: r["trial"])
@@ -123,7 +143,7 @@ def bench_single_demo(base: Scenario, trials: int, chosen: Chosen, iterations: i
     return {
         "set": chosen.set.as_json(),
         "arm": arm,
-        "station": "hardware station against hwsim over memq (rehearsal)" if rehearse else "simulated",
+        "station": station.value,
         "machine": machine_info(),
         "seed": seed,
         "objects": objects,

@@ -27,6 +27,7 @@ def run_hwsim(args) -> int:
     from graspdiagram.commands.options import Output
     from graspdiagram.hwsim.pacing import run_paced
     from graspdiagram.hwsim.peer import HwSim
+    from graspdiagram.hwsim.world import WORLD_SET_CHANNEL, WORLD_STATE_CHANNEL
     from graspdiagram.scenario import load_scenario
 
     if args.duration is not None:
@@ -41,13 +42,14 @@ def run_hwsim(args) -> int:
     channels = peer.channels
     out.say(f"hwsim {scenario.arm}: commands on {channels.arm_command}, {channels.gripper_command}; status on "
             f"{channels.arm_status}, {channels.gripper_status}; cameras on "
-            f"{', '.join(channels.camera(n) for n in scenario.cameras) or 'none'}; bus {scenario.hardware.lcm_url or 'default udpm'}")
+            f"{', '.join(channels.camera(n) for n in scenario.cameras) or 'none'}; bus {scenario.hardware.lcm_url or 'default udpm'}; "
+            f"world (rehearsals only) on {WORLD_STATE_CHANNEL}, {WORLD_SET_CHANNEL}")
     simulator = Simulator(peer)
     simulator.Initialize()
     report = None
     try:
         report = run_paced(simulator, args.duration if args.duration is not None else float("inf"),
-                           report=lambda line: print(line, file=sys.stderr))
+                           report=lambda line: print(line, file=sys.stderr), between=peer.world_server.apply)
     except KeyboardInterrupt:
         pass
     t = simulator.get_context().get_time()

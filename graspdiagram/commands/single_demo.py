@@ -16,6 +16,7 @@ from graspdiagram.commands.options import (
     check_range,
     scaleout_from,
 )
+from graspdiagram.errors import GraspDiagramError
 
 METHODS = ("single-demo", "imitation")
 
@@ -38,6 +39,10 @@ def register(sub, bench_sub) -> None:
                       help="imitation: the shipped spoken clips through Whisper, or plain text (no ASR)")
     demo.add_argument("--say", nargs="+", type=Path, default=[], metavar="FILE",
                       help="imitation: your own recordings (WAV), played as extra requests at the end")
+    demo.add_argument("--hardware", action="store_true",
+                      help="single-demo: the same diagram on the hardware station (the scenario's hardware: "
+                           "section), rehearsed against `graspdiagram hwsim --scenario FILE` running beside it "
+                           "with the object in its scenario (hwsim's world channel moves and judges the object)")
     add_json_option(demo, "the demonstration, training and attempt results")
     demo.set_defaults(func=run_demo)
 
@@ -49,10 +54,14 @@ def register(sub, bench_sub) -> None:
     bench.add_argument("--seed", type=int, default=0, help="first seed, counted from the set's first")
     bench.add_argument("--objects", nargs="+", help="objects to demonstrate (default: the set's; makes the set external)")
     bench.add_argument("--iterations", type=int, default=2000)
-    bench.add_argument("--rehearse", action="store_true",
-                       help="run each object's diagram on the hardware station against graspdiagram hwsim in this "
-                            "process over an in-process LCM bus (memq): the messages, stamps and checks of a real arm "
-                            "(freshness limits relaxed to 1 s: the simulation runs slower than real time)")
+    station = bench.add_mutually_exclusive_group()
+    station.add_argument("--rehearse", action="store_true",
+                         help="run each object's diagram on the hardware station against graspdiagram hwsim in this "
+                              "process over an in-process LCM bus (memq): the messages, stamps and checks of a real "
+                              "arm (freshness limits relaxed to 1 s: the simulation runs slower than real time)")
+    station.add_argument("--hwsim-process", action="store_true",
+                         help="the same against graspdiagram hwsim started in ANOTHER process for each object, on the "
+                              "scenario's LCM bus (hardware.lcm_url; the default udpm URL needs a multicast route)")
     add_json_option(bench, "the results", required=True)
     add_scaleout_options(bench, "demonstration, and object (training and its grasp trials)")
     bench.set_defaults(func=run_bench)
@@ -76,6 +85,11 @@ def run_demo(args) -> int:
     check_range("attempts", args.attempts, 0)
     check_range("iterations", args.iterations, 1)
     if args.method == "imitation":
+        if args.hardware:
+            raise GraspDiagramError(
+                "--hardware runs the single-demo method only: the imitation diagram on the hardware station "
+                "has no rehearsal peer yet (hwsim has no person to show grasps or speak)",
+                "use --method single-demo --hardware, or the imitation demo in simulation")
         from graspdiagram.commands.imitation import run_imitation_demo
 
         return run_imitation_demo(args)
@@ -92,7 +106,7 @@ def run_bench(args) -> int:
     check_range("trials", args.trials, 1)
     check_range("iterations", args.iterations, 1)
     from graspdiagram.bench.sets import choose_set
-    from graspdiagram.bench.single_demo import GRASP_SETS, bench_single_demo
+    from graspdiagram.bench.single_demo import GRASP_SETS, BenchStation, bench_single_demo
     from graspdiagram.scaleout import open_pool
     from graspdiagram.scenario import scenario_from
 
@@ -103,7 +117,8 @@ def run_bench(args) -> int:
     out.say(chosen.set.announce())
     with open_pool(scaleout) as pool:
         result = bench_single_demo(scenario_from(args.scenario, args.arm), args.trials, chosen, args.iterations,
-                                   pool=pool, rehearse=args.rehearse)
+                                   pool=pool, station=(BenchStation.HWSIM_PROCESS if args.hwsim_process else
+                                                       BenchStation.REHEARSAL if args.rehearse else BenchStation.SIMULATED))
         _say_bench(out, args.arm, result)
         out.write(result)
     return 0

@@ -24,9 +24,12 @@ class PacingReport:
         return self.simulated_s / self.wall_s if self.wall_s > 0 else 0.0
 
 
-def run_paced(simulator: Simulator, duration: float, window: float = 1.0, report=log.warning) -> PacingReport:
+def run_paced(simulator: Simulator, duration: float, window: float = 1.0, report=log.warning,
+              between=None, step: float = 0.05) -> PacingReport:
     """Advances `duration` simulated seconds at (at most) real time, in windows of `window`
-    seconds; a window that ran slower than BEHIND x real time is reported (default: logged)."""
+    seconds; a window that ran slower than BEHIND x real time is reported (default: logged).
+    `between(context)`, where given, is called every `step` simulated seconds (e.g. hwsim's world
+    server putting objects where a rehearsal asked)."""
     simulator.set_target_realtime_rate(1.0)
     context = simulator.get_mutable_context()
     start_t, start_wall = context.get_time(), time.monotonic()
@@ -35,7 +38,12 @@ def run_paced(simulator: Simulator, duration: float, window: float = 1.0, report
     while t < start_t + duration - 1e-9:
         t_next = min(t + window, start_t + duration)
         wall = time.monotonic()
-        simulator.AdvanceTo(t_next)
+        if between is None:
+            simulator.AdvanceTo(t_next)
+        else:
+            while context.get_time() < t_next - 1e-9:
+                simulator.AdvanceTo(min(context.get_time() + step, t_next))
+                between(context)
         rate = (t_next - t) / max(time.monotonic() - wall, 1e-9)
         if rate < BEHIND:
             result.windows_behind.append((t_next, rate))

@@ -3,7 +3,8 @@
 JointStation (plant, gripper, cameras rendered in a worker thread) + the arm's driver side (panda or gen3) + the gripper's
 + the camera publishers + FaultInjection, on the scenario's LCM bus and channels. It publishes
 status and frames and takes commands only through LCM: no ground truth reaches the station (the
-plant's body poses are exported as `true_body_poses` for a rehearsal's judge alone).
+plant's body poses are exported as `true_body_poses`, and the objects' poses go out on the world
+channel, for a rehearsal's judge alone; the world channel also moves objects: hwsim/world.py).
 """
 
 from __future__ import annotations
@@ -12,7 +13,8 @@ import copy
 import dataclasses
 
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.lcm import LcmInterfaceSystem
+from drake import lcmt_viewer_draw
+from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem
 
 from graspdiagram.hwsim.cameras import add_camera_publishers
 from graspdiagram.hwsim.gen3 import add_gen3_robot
@@ -20,6 +22,7 @@ from graspdiagram.hwsim.gripper import add_wsg_gripper_robot
 from graspdiagram.hwsim.injection import FaultInjection
 from graspdiagram.hwsim.joint_station import JointStation
 from graspdiagram.hwsim.panda import add_panda_robot
+from graspdiagram.hwsim.world import WORLD_STATE_CHANNEL, WORLD_STATE_PERIOD_S, WorldServer, WorldStateSender
 from graspdiagram.scenario import Scenario
 from graspdiagram.station import ports
 from graspdiagram.station.hardware.bus import channels_for, make_lcm
@@ -66,8 +69,16 @@ class HwSim(Diagram):
         add_wsg_gripper_robot(builder, self.lcm, station, station.arm.max_width, channels.gripper_command,
                               channels.gripper_status)
         add_camera_publishers(builder, self.lcm, station, channels)
-        # The simulated world's truth, for a rehearsal's judge (never for the station).
+        # The simulated world's truth, for a rehearsal's judge (never for the station): exported
+        # for one process, and on the world channel for another (hwsim/world.py)
         builder.ExportOutput(station.GetOutputPort(ports.BODY_POSES), TRUE_BODY_POSES)
+        world = builder.AddNamedSystem("world_state", WorldStateSender(
+            {name: int(station.object_body(name).index()) for name in station.objects}))
+        builder.Connect(station.GetOutputPort(ports.BODY_POSES), world.get_input_port())
+        publisher = builder.AddNamedSystem("world_state_publisher", LcmPublisherSystem.Make(
+            WORLD_STATE_CHANNEL, lcmt_viewer_draw, self.lcm, publish_period=WORLD_STATE_PERIOD_S))
+        builder.Connect(world.get_output_port(), publisher.get_input_port())
+        self.world_server = WorldServer(self.lcm, station)
         builder.BuildInto(self)
         self.set_name(f"hwsim_{scenario.arm}")
 

@@ -1,8 +1,10 @@
-"""A rehearsal of the single-demo diagram on hardware, in one process: the hardware diagram
+"""A rehearsal of the single-demo diagram on hardware. In one process: the hardware diagram
 (make_station(hardware=True)) and graspdiagram hwsim share an in-process LCM bus (memq), so the
 diagram drives the simulated arm through the messages, wall-clock stamps, expiry and freshness
 checks it would use with a real arm, while the runner moves the objects in hwsim's world and
-the world's true poses judge the attempts (the hardware diagram never sees them otherwise)."""
+the world's true poses judge the attempts (the hardware diagram never sees them otherwise).
+In two processes: the same hardware diagram on the scenario's real bus, hwsim in its own process,
+the objects moved and judged over hwsim's world channel (hwsim/world.py)."""
 
 from __future__ import annotations
 
@@ -13,11 +15,13 @@ from pydrake.systems.framework import DiagramBuilder
 
 from graspdiagram.hwsim.peer import TRUE_BODY_POSES as HWSIM_TRUE_BODY_POSES
 from graspdiagram.hwsim.peer import HwSim
+from graspdiagram.hwsim.world import RemoteWorld
 from graspdiagram.scenario import Scenario
 from graspdiagram.single_demo.diagram import TRUE_BODY_POSES, SingleDemoDiagram, build_single_demo_diagram
 from graspdiagram.single_demo.pipeline import SingleDemoConfig
-from graspdiagram.single_demo.runner import SimulatedWorld
+from graspdiagram.single_demo.runner import HwsimProcessWorld, SimulatedWorld
 from graspdiagram.single_demo.trainer import BackgroundTrainer
+from graspdiagram.station.hardware.bus import make_lcm
 
 
 REHEARSAL_AGE_LIMIT = 1.0  # s: the least freshness limit of a rehearsal (see rehearsal_scenario)
@@ -52,3 +56,16 @@ def build_rehearsal(scenario: Scenario, instance: str, trainer: BackgroundTraine
     diagram = builder.Build()
     diagram.set_name(f"rehearsal_{scenario.arm}")
     return built, SimulatedWorld(diagram, hwsim.station)
+
+
+def build_process_rehearsal(scenario: Scenario, instance: str, trainer: BackgroundTrainer | None = None,
+                            config: SingleDemoConfig = SingleDemoConfig(),
+                            meshcat=None) -> tuple[SingleDemoDiagram, HwsimProcessWorld]:
+    """The hardware single-demo diagram on the scenario's bus (its hardware.lcm_url) for hwsim in
+    ANOTHER process (hwsim/process.py, or one the user started with the same scenario): the
+    world is reached over hwsim's world channel. Freshness limits relaxed as above."""
+    scenario = rehearsal_scenario(scenario)
+    lcm = make_lcm(scenario.hardware)
+    built = build_single_demo_diagram(scenario, trainer, config, instance=instance, meshcat=meshcat, hardware=True,
+                                      lcm=lcm, judged_body=0)
+    return built, HwsimProcessWorld(built.diagram, RemoteWorld(lcm), instance)

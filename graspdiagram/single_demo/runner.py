@@ -17,13 +17,15 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram
 from tqdm import tqdm
 
 from graspdiagram.errors import GraspDiagramError
 from graspdiagram.scenario import Scenario
-from graspdiagram.single_demo.diagram import SingleDemoDiagram, build_single_demo_diagram
+from graspdiagram.hwsim.world import RemoteWorld
+from graspdiagram.single_demo.diagram import TRUE_BODY_POSES, SingleDemoDiagram, build_single_demo_diagram
 from graspdiagram.single_demo.monitor import AttemptResult
 from graspdiagram.single_demo.operator import demonstration_script
 from graspdiagram.single_demo.pipeline import SingleDemoConfig
@@ -47,24 +49,75 @@ class RunnerConfig:
 class SimulatedWorld:
     """Where the objects the runner moves live: `station` (a SimStation) inside `diagram`, the
     diagram the runner simulates. Default: the single-demo diagram's own simulated station; in
-    a rehearsal, hwsim's station beside the hardware diagram (single_demo/rehearsal.py)."""
+    a rehearsal in one process, hwsim's station beside the hardware diagram (rehearsal.py)."""
 
     diagram: Diagram
     station: Diagram
+    paced = False  # simulated as fast as it goes (everything in it is simulated)
+    frames_s = 0.0  # the camera sees a moved object at once
+
+    def ready(self) -> bool:
+        return True
+
+    def object_pose(self, root, instance: str) -> RigidTransform:
+        return self.station.object_pose(self.station.GetMyContextFromRoot(root), instance)
+
+    def put(self, root, instance: str, X_WO: RigidTransform) -> None:
+        self.station.set_object_pose(self.station.GetMyMutableContextFromRoot(root), instance, X_WO)
+
+    def arrived(self, instance: str, X_WO: RigidTransform) -> bool:
+        return True
+
+    def refresh(self, root) -> None:
+        """Nothing to bring in: the judge reads the plant's poses through the diagram."""
+
+
+@dataclass
+class HwsimProcessWorld:
+    """hwsim in another process, reached over its world channel (hwsim/world.py): the runner
+    simulates the hardware diagram alone and feeds the monitor the judged object's true pose
+    (index 0 of `true_body_poses`: build the diagram with judged_body=0)."""
+
+    diagram: Diagram
+    remote: RemoteWorld
+    instance: str
+    paced = True  # in real time: hwsim runs against the wall clock
+    # After hwsim reports the object moved, the frames showing it take a camera period, the
+    # render and the bus to arrive; an attempt on an older frame servos to where it was. 0.5 s
+    # was too little for the first attempt after training on 2 loaded cores (seen in the demo).
+    frames_s = 2.0
+
+    def ready(self) -> bool:
+        return self.instance in self.remote.poses
+
+    def object_pose(self, root, instance: str) -> RigidTransform:
+        return self.remote.object_pose(instance)
+
+    def put(self, root, instance: str, X_WO: RigidTransform) -> None:
+        self.remote.request(instance, X_WO)
+
+    def arrived(self, instance: str, X_WO: RigidTransform) -> bool:
+        return self.remote.arrived(instance, X_WO)
+
+    def refresh(self, root) -> None:
+        if self.instance in self.remote.poses:
+            self.diagram.GetInputPort(TRUE_BODY_POSES).FixValue(
+                root, AbstractValue.Make([self.remote.poses[self.instance]]))
 
 
 class SingleDemoRunner:
     """Runs demonstrations and attempts on one built single-demo diagram (simulation)."""
 
     def __init__(self, built: SingleDemoDiagram, scenario: Scenario, config: RunnerConfig = RunnerConfig(),
-                 watched: bool = False, world: SimulatedWorld | None = None):
+                 watched: bool = False, world: SimulatedWorld | HwsimProcessWorld | None = None):
         self.built, self.scenario, self.config, self.watched = built, scenario, config, watched
         self.world = world or SimulatedWorld(built.diagram, built.station)
         self.simulator = make_simulator(self.world.diagram, scenario, watched=watched)
+        self.realtime_rate = 1.0 if self.world.paced else self.simulator.get_target_realtime_rate()
+        self.simulator.set_target_realtime_rate(self.realtime_rate)
         self.root = self.simulator.get_mutable_context()
         self._diagram_context = (self.root if self.world.diagram is built.diagram
                                  else built.diagram.GetMyContextFromRoot(self.root))
-        self.station = self.world.station  # the simulated one, holding the objects
         self._fault_reset(0.0)
         self.simulator.Initialize()
 
@@ -94,8 +147,11 @@ class SingleDemoRunner:
         its streams start; the runner presses reset (a rising edge every other step, as a person
         would press it) until the fault clears, or gives up after `timeout_s` simulated s."""
         end, pressed = self.time + timeout_s, False
-        while self.fault or self.time < self.config.step_s:
+        while self.fault or self.time < self.config.step_s or not self.world.ready():
             if self.time >= end:
+                if not self.fault:
+                    raise GraspDiagramError("the world reports no object poses",
+                                            "start graspdiagram hwsim with the object, on the same LCM bus")
                 raise GraspDiagramError(f"the robot reports a fault: {self.fault}",
                                         "check that the arm (or graspdiagram hwsim) publishes its status")
             pressed = not pressed and bool(self.fault)
@@ -103,10 +159,11 @@ class SingleDemoRunner:
             self._advance()
         self._fault_reset(0.0)
 
-    def _station_context(self):
-        return self.station.GetMyMutableContextFromRoot(self.root)
+    def _object_pose(self, instance: str) -> RigidTransform:
+        return self.world.object_pose(self.root, instance)
 
     def _advance(self, seconds: float | None = None) -> None:
+        self.world.refresh(self.root)
         self.simulator.AdvanceTo(self.time + (self.config.step_s if seconds is None else seconds))
 
     def _request(self, request) -> SupervisorStatus:
@@ -144,7 +201,7 @@ class SingleDemoRunner:
             if X_OG is None:
                 raise GraspDiagramError(f"object '{model}' has no reference grasp for the scripted operator",
                                         "add reference_grasp to its object.yaml, or pass X_OG")
-        X_WO = self.station.object_pose(self._station_context(), instance)
+        X_WO = self._object_pose(instance)
         robot = self.built.station  # the robot's own report of where its hand is
         X_WG_now = robot.GetOutputPort(ports.EE_POSE).Eval(robot.GetMyContextFromRoot(self.root))
         script = demonstration_script(X_WO, X_OG, X_WG_now, robot.X_GC, camera_height, robot.arm.max_width,
@@ -154,7 +211,7 @@ class SingleDemoRunner:
         lift = 0.0
         while self.status.phase == Phase.DEMONSTRATE:
             self._advance()
-            lift = max(lift, self.station.object_pose(self._station_context(), instance).translation()[2] - z_rest)
+            lift = max(lift, self._object_pose(instance).translation()[2] - z_rest)
         status = self.status
         if status.phase != (Phase.TRAIN if train else Phase.WAIT_DEMO):
             raise GraspDiagramError(f"the demonstration ended in '{status.phase.value}': {status.message}",
@@ -173,6 +230,7 @@ class SingleDemoRunner:
         and the arm is back at the start pose; returns the training record. Raises where the
         supervisor turned the network down (its message says why)."""
         trainer, wall_end = self.built.trainer, time.monotonic() + self.config.train_timeout_s
+        self.simulator.set_target_realtime_rate(0.0)  # paced by the sleeps below
         with tqdm(total=100, desc="training", unit="%", disable=not progress, mininterval=1.0) as bar:
             while self.status.phase == Phase.TRAIN:
                 if time.monotonic() > wall_end:
@@ -187,6 +245,7 @@ class SingleDemoRunner:
                 if done > bar.n:
                     bar.set_postfix(loss=f"{trainer.loss:.4f}" if trainer.loss is not None else "-", refresh=False)
                     bar.update(done - bar.n)
+        self.simulator.set_target_realtime_rate(self.realtime_rate)
         status = self._run_until(lambda s: s.phase != Phase.RETURN, "the return to the start pose")
         if status.phase != Phase.READY:
             raise GraspDiagramError(status.message, "demonstrate again")
@@ -194,8 +253,14 @@ class SingleDemoRunner:
 
     def place(self, instance: str, X_WO: RigidTransform) -> None:
         """The person puts the object at X_WO (at rest) and lets it settle."""
-        self.station.set_object_pose(self._station_context(), instance, X_WO)
-        self._advance(self.config.settle_s)
+        self.world.put(self.root, instance, X_WO)
+        end = self.time + self.config.request_timeout_s
+        while not self.world.arrived(instance, X_WO):
+            if self.time >= end:
+                raise GraspDiagramError(f"the world did not put {instance!r} at {X_WO.translation().round(3).tolist()}",
+                                        "check that graspdiagram hwsim runs on the same LCM bus")
+            self._advance()
+        self._advance(self.config.settle_s + self.world.frames_s)
 
     def attempt(self, instance: str | None = None, X_WO: RigidTransform | None = None) -> AttemptResult:
         """One attempt (after the person puts `instance` at X_WO, where given); its verdict."""
