@@ -27,3 +27,9 @@ def test_bench_imitation_refuses_bad_counts(capsys, tmp_path):
     assert main(["bench", "imitation", "--arm", "gen3", "--trials", "0", "--json", str(tmp_path / "x.json")]) == 2
     assert "trials" in capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()
+
+
+def test_the_imitation_demo_on_the_hardware_station_is_refused_with_what_works(capsys):
+    assert main(["demo", "--headless", "--hardware"]) == 2
+    err = capsys.readouterr().err
+    assert "single-demo method only" in err and "--method single-demo --hardware" in err
