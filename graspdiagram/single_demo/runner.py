@@ -8,7 +8,10 @@ world around it (the scripted operator, a person moving the object between attem
 
 The robot's side is the diagram (built once, never rebuilt); the runner only speaks into the
 supervisor's Inbox, moves the object between attempts (setting its pose, as the imitation
-session's person does) and advances the simulator until the supervisor answers.
+session's person does) and advances the simulator until the supervisor answers. Where the
+objects live is its world: the diagram's own simulated station, hwsim beside a hardware diagram
+in one process (SimulatedWorld), or hwsim in another process over its world channel
+(HwsimProcessWorld, paced to real time).
 """
 
 from __future__ import annotations
@@ -106,7 +109,7 @@ class HwsimProcessWorld:
 
 
 class SingleDemoRunner:
-    """Runs demonstrations and attempts on one built single-demo diagram (simulation)."""
+    """Runs demonstrations and attempts on one built single-demo diagram in its world."""
 
     def __init__(self, built: SingleDemoDiagram, scenario: Scenario, config: RunnerConfig = RunnerConfig(),
                  watched: bool = False, world: SimulatedWorld | HwsimProcessWorld | None = None):
