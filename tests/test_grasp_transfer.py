@@ -204,3 +204,16 @@ def test_a_grasp_the_taught_opening_could_not_go_round_is_turned_by_the_matchers
     assert wrong.details["width_across_m"] == pytest.approx(0.03, abs=0.004)
     assert abs(wrong.X_WG[:3, 1] @ right.X_WG[:3, 1]) > 0.99  # the same closing axis
     assert "did not go round it" in wrong.adjustments()
+
+
+def test_the_robots_own_pixels_are_never_a_neighbour_in_the_way():
+    X_WO_reg = object_pose(0.45, 0.0, 0.0)
+    X_OtrueG = top_grasp(-0.03, 0.018)
+    obj = learned_hammer(X_WO_reg, camera_above((0.45, 0.0), 0.6), X_OtrueG)
+    X_WO, X_WC = object_pose(0.5, 0.0, 0.0), camera_above((0.5, 0.0), 0.6)
+    tall = [((0.0, 0.0, 0.05), (0.02, 0.02, 0.05))]
+    segment, depth = _with_neighbour(X_WO, tall, object_pose(0.47, 0.055, 0.0), X_WC)
+    _, robot = render(tall, object_pose(0.47, 0.055, 0.0), X_WC)  # say the tall box were the gripper
+    plan = plan_grasp(obj, segment, depth, INTRINSICS, X_WC, aligned_rotation(obj, segment),
+                      GraspTransferConfig(gripper=GEN3.gripper), robot_mask=robot)
+    assert plan.ok and plan.details["struck_points_taught"] == 0 and plan.adjustments() == ""

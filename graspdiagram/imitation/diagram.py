@@ -154,6 +154,7 @@ def build_imitation_diagram(scenario: Scenario, models: Models, config: Imitatio
     builder.Connect(supervisor.GetOutputPort("perceive"), segmenter.GetInputPort("enabled"))
     for name in (ports.COLOR_IMAGE, ports.DEPTH_IMAGE, ports.CAMERA_POSE):
         builder.Connect(station.GetOutputPort(name), supervisor.GetInputPort(name))
+    builder.Connect(self_mask.GetOutputPort("exclude_mask"), supervisor.GetInputPort("exclude_mask"))
 
     motion = builder.AddNamedSystem("motion", motion_system_for(scenario, cfg.motion, station.X_GC))
     builder.Connect(supervisor.GetOutputPort("motion_command"), motion.GetInputPort("motion_command"))

@@ -39,7 +39,7 @@ class ClearanceConfig:
     slides: tuple[float, ...] = (0.0, 0.01, -0.01, 0.02, -0.02, 0.03, -0.03, 0.04, -0.04, 0.05, -0.05)  # m along +X_G
     margin: float = 0.004  # m added around every part's footprint
     obstacle_min_height: float = 0.004  # m above the table: lower points are the table
-    obstacle_max_height: float = 0.30  # m above the table: higher points are the robot itself
+    obstacle_max_height: float = 0.30  # m above the table: higher points are not on the table
     target_dilation_px: int = 4  # the target's mask grown by this (its edge pixels are its own)
     free_points: int = 5  # this many struck points or fewer count as clear (depth noise)
     # A candidate must find the object about as wide across as the taught grasp does: at most
@@ -89,7 +89,8 @@ def width_across(target_W: np.ndarray, X_WG: np.ndarray, band: float) -> float:
 
 def obstacle_points_W(depth: np.ndarray, intrinsics: CameraIntrinsics, X_WC: np.ndarray, exclude: np.ndarray,
                       table_z: float, config: ClearanceConfig) -> np.ndarray:
-    """Points (N, 3) in W of everything the camera sees on the table but the excluded pixels."""
+    """Points (N, 3) in W of everything the camera sees on the table but the excluded pixels (the
+    target's, the robot's own)."""
     s = config.stride
     d = np.asarray(depth, float)[::s, ::s]
     keep = valid_depth(d) & ~exclude[::s, ::s]

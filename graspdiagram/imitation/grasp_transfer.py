@@ -132,9 +132,10 @@ def _stored_pose(obj: LearnedObject):
             CameraIntrinsics(int(w), int(h), float(fx), float(fy), float(cx), float(cy)))
 
 
-def found_object_frame(obj: LearnedObject, segment: Segment, depth: np.ndarray,
-                       intrinsics: CameraIntrinsics, X_WC: np.ndarray, rotation: float) -> np.ndarray:
-    """X_WO of the found segment (see the module docstring); raises PerceptionError."""
+def found_object_frame(obj: LearnedObject, points_W: np.ndarray, intrinsics: CameraIntrinsics,
+                       X_WC: np.ndarray, rotation: float) -> np.ndarray:
+    """X_WO of the found segment, from its depth points in W (see the module docstring); raises
+    PerceptionError."""
     stored = _stored_pose(obj)
     if stored is None:
         raise PerceptionError(
@@ -143,7 +144,6 @@ def found_object_frame(obj: LearnedObject, segment: Segment, depth: np.ndarray,
         )
     X_WO_reg, X_WC_reg, intrinsics_reg = stored
     X_WC = np.asarray(X_WC, float)
-    points_W = transform_points(X_WC, segment_points_C(segment, depth, intrinsics))
     if len(points_W) < 3:
         raise PerceptionError(
             f"the found segment has {len(points_W)} points with depth: no position for the grasp",
@@ -200,9 +200,12 @@ def fingertips_W(X_WG: np.ndarray, width: float, gripper: GripperEnvelope) -> np
 
 
 def plan_grasp(obj: LearnedObject, segment: Segment, depth: np.ndarray, intrinsics: CameraIntrinsics,
-               X_WC, rotation: float, config: GraspTransferConfig | None = None) -> GraspPlan:
+               X_WC, rotation: float, config: GraspTransferConfig | None = None,
+               robot_mask: np.ndarray | None = None) -> GraspPlan:
     """The gripper pose for `obj` found as `segment` (depth, intrinsics, camera pose X_WC of the
-    image it was cut from; rotation: the Matcher's `aligned_rotation`), or a refusal."""
+    image it was cut from; rotation: the Matcher's `aligned_rotation`), or a refusal.
+    robot_mask: the robot's own pixels in the image (SelfMask's; any other shape: none), never
+    in the way."""
     cfg = config or GraspTransferConfig()
     if obj.grasp is None:
         return _refuse(f"no grasp was stored for {obj.name!r}; teach it again")
@@ -210,7 +213,7 @@ def plan_grasp(obj: LearnedObject, segment: Segment, depth: np.ndarray, intrinsi
     target_W = transform_points(X_WC, segment_points_C(segment, depth, intrinsics))
 
     def frames(turn: float) -> tuple[np.ndarray, np.ndarray]:  # X_WO, X_WG with the rotation turned
-        X_WO = found_object_frame(obj, segment, depth, intrinsics, X_WC, rotation + turn)
+        X_WO = found_object_frame(obj, target_W, intrinsics, X_WC, rotation + turn)
         return X_WO, limit_tilt(transfer_grasp(obj.grasp, X_WO), cfg.max_tilt_deg)
 
     def fits(X_WG: np.ndarray) -> bool:  # the person's opening could have gone round the object there
@@ -236,6 +239,8 @@ def plan_grasp(obj: LearnedObject, segment: Segment, depth: np.ndarray, intrinsi
 
     if cfg.clearance is not None:
         exclude = target_mask(segment, depth.shape, cfg.clearance.target_dilation_px)
+        if robot_mask is not None and robot_mask.shape == exclude.shape:
+            exclude |= robot_mask
         obstacles = obstacle_points_W(depth, intrinsics, X_WC, exclude, cfg.table_z, cfg.clearance)
         clear = clearest_grasp(X_WG, target_W, obstacles, lambda a: opening(a) or float(obj.grasp.width),
                                cfg.gripper, cfg.finger_band, cfg.clearance)

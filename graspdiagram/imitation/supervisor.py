@@ -20,7 +20,9 @@ Messages are the types of imitation/messages.py; registration goes through a Reg
 Inputs (abstract): `command` (language.interpret.Interpretation; a new `sequence` is a new
 utterance), `hand_landmarks` (list[HandLandmarks]), `segments` (list[Segment]), `match`
 (perception.matcher_system.MatchResult), `motion_status` (MotionStatus), `color_image`
-(ImageRgba8U), `depth_image` (ImageDepth32F), `camera_pose` (RigidTransform X_WC).
+(ImageRgba8U), `depth_image` (ImageDepth32F), `camera_pose` (RigidTransform X_WC),
+`exclude_mask` ((H, W) bool, optional: the robot's own pixels, SelfMask's; grasp planning never
+takes them for a neighbour in the way).
 Outputs: `state` (str), `request` (Request or None), `outcome` (the last Outcome),
 `motion_command` (MotionCommand), `target_object` (str or None, for the Matcher), `perceive`
 (bool: the segmenter's enable, true only while segmenting and matching, so the heavy
@@ -147,6 +149,7 @@ class TaskSupervisor(LeafSystem):
         self._color = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
         self._depth_in = self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
         self._pose = self.DeclareAbstractInputPort("camera_pose", AbstractValue.Make(RigidTransform()))
+        self._robot_mask = self.DeclareAbstractInputPort("exclude_mask", AbstractValue.Make(np.zeros((0, 0), bool)))
         self._state = self.DeclareAbstractState(AbstractValue.Make(SupervisorState()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(cfg.period_s, 0.0, self._update)
         held = {self.abstract_state_ticket(self._state)}
@@ -333,7 +336,9 @@ class TaskSupervisor(LeafSystem):
                 return self._next_view(s, context, t, wrong_size)
             s = self._step_done(s, t, f"candidate {match.segment_index}, score {match.score:.2f}")
             s = replace(s, looked_at=s.looked_at + (self._where(s, context),))
-            plan = plan_grasp(obj, match.segment, depth, self.intrinsics, X_WC, match.rotation, cfg.transfer)
+            robot = np.asarray(self._robot_mask.Eval(context), bool) if self._robot_mask.HasValue(context) else None
+            plan = plan_grasp(obj, match.segment, depth, self.intrinsics, X_WC, match.rotation, cfg.transfer,
+                              robot_mask=robot)
             s = self._go(s, Phase.TRANSFER, t)
             if not plan.ok:
                 return self._end(s, t, Result.REFUSED,
