@@ -28,8 +28,8 @@ def test_a_set_request_moves_the_object_and_the_state_reports_it():
     run_paced(simulator, 0.3, between=hwsim.world_server.apply)
     assert remote.received > 0 and np.linalg.norm(remote.object_pose("mug").translation()[:2] - [0.45, 0.0]) < 0.01
     target = RigidTransform(RollPitchYaw(0, 0, 0.5), [0.5, 0.08, 0.0])
-    remote.request("mug", target)
-    remote.request("no_such_object", target)  # skipped, not an error for hwsim
+    remote.request({"mug": target})
+    remote.request({"no_such_object": target})  # skipped, not an error for hwsim
     run_paced(simulator, 0.5, between=hwsim.world_server.apply)
     assert remote.arrived("mug", target)
     assert not remote.arrived("mug", RigidTransform([0.3, 0.0, 0.0]))

@@ -26,12 +26,16 @@ from tqdm import tqdm
 from graspdiagram.atomic import replacing
 from graspdiagram.bench.common import machine_info, median
 from graspdiagram.bench.sets import Chosen, imitation_sets
+from graspdiagram.hwsim.process import hwsim_process, rehearsal_scenario
+from graspdiagram.hwsim.world import RemoteWorld
 from graspdiagram.imitation.diagram import ImitationConfig, Models, Voice, build_imitation_diagram
 from graspdiagram.imitation.session import ImitationSession, RequestRow, SessionConfig
+from graspdiagram.imitation.tables import HwsimProcessTable
 from graspdiagram.scenario import ObjectPlacement, Pose, Scenario, TableConfig
 from graspdiagram.simulated.hand import hand_model_path
 from graspdiagram.simulated.person import PersonConfig, SimulatedPerson, aside_poses
 from graspdiagram.simulated.voice import PersonVoice, VoiceMode
+from graspdiagram.station.hardware.bus import make_lcm
 from graspdiagram.station.objects import object_info
 
 SETS_BY_NAME = imitation_sets()
@@ -93,9 +97,11 @@ def bench_scenario(base: Scenario, models: list[str]) -> Scenario:
 
 def run_imitation_bench(base: Scenario, chosen: Chosen, learned: int, models: Models,
                         config: ImitationBenchConfig, manifest=None, synthesize=None,
-                        progress: bool = True, plot: Path | None = None) -> dict:
+                        progress: bool = True, plot: Path | None = None, hwsim_picks: bool = False) -> dict:
     """Teaches the first `learned` of chosen.objects (in a seeded order), then chosen.seeds trials.
-    `models` holds the loaded models (their store empty); segmenter and cpcvv are timed here."""
+    `models` holds the loaded models (their store empty); segmenter and cpcvv are timed here.
+    hwsim_picks: the picks run on the hardware station against graspdiagram hwsim in another
+    process (in real time; the objects are taught in simulation first, as hwsim has no person)."""
     rng = np.random.default_rng(chosen.seeds.start)
     objects = list(chosen.objects)
     order = [objects[i] for i in rng.permutation(len(objects))][:learned + config.unlearned]
@@ -129,30 +135,19 @@ def run_imitation_bench(base: Scenario, chosen: Chosen, learned: int, models: Mo
             known.append(instance)
         bar.update()
     wall_trials = time.perf_counter()
-    for seed in chosen.seeds:
-        trial_rng = np.random.default_rng(seed)
-        if not known:
-            break
-        target = known[int(trial_rng.integers(len(known)))]
-        others = [n for n in instances if n != target]
-        k = min(config.clutter - 1, len(others))
-        picked = [others[i] for i in trial_rng.choice(len(others), size=k, replace=False)]
-        on_table = picked + [target]
-        trial_rng.shuffle(on_table)
-        layout = person.clutter_layout(on_table, trial_rng)
-        why = session.arrange(layout)
-        if why:  # the person's tidying, not the robot, failed: no trial (counted apart)
-            diverged.append({"seed": seed, "why": why})
-            bar.update()
-            continue
-        before = segmenter.seconds + cpcvv.seconds
-        row = session.pick(target)
-        locate = segmenter.seconds + cpcvv.seconds - before
-        rows.append({**row.as_dict(), "seed": seed, "locate_seconds": locate, "on_table": on_table,
-                     "stacked": list(layout.stacked)})
-        bar.update()
+    trials = Trials(chosen.seeds, known, instances, person, config.clutter, segmenter, cpcvv, bar)
+    if hwsim_picks:
+        rehearsed = rehearsal_scenario(scenario)
+        with hwsim_process(rehearsed):
+            picks = hwsim_process_session(rehearsed, timed, imitation, person, config.session)
+            picks.demonstrated = dict(session.demonstrated)
+            picks.start(timeout_s=60.0)  # hwsim's first frames (its renderer starting) take a while
+            trials.run(picks, rows, diverged)
+    else:
+        trials.run(session, rows, diverged)
     bar.close()
     report = summarize(rows, base.arm, chosen, learned, config)
+    report["station"] = (HWSIM_PROCESS_STATION if hwsim_picks else "simulated")
     report["layouts_diverged"] = diverged
     report.update(build_seconds=build_s, trials_wall_seconds=time.perf_counter() - wall_trials,
                   machine=machine_info(), load_average=os.getloadavg())
@@ -160,6 +155,58 @@ def run_imitation_bench(base: Scenario, chosen: Chosen, learned: int, models: Mo
         write_plot(report, plot)
         report["plot"] = str(plot)
     return report
+
+
+HWSIM_PROCESS_STATION = "hardware station against hwsim in another process over LCM (objects taught in simulation)"
+
+
+def hwsim_process_session(scenario: Scenario, models: Models, config: ImitationConfig, person: SimulatedPerson,
+                          session: SessionConfig) -> ImitationSession:
+    """The imitation diagram on the hardware station, on the scenario's bus, at the table of a
+    graspdiagram hwsim on that bus (started with the same scenario)."""
+    lcm = make_lcm(scenario.hardware)
+    built = build_imitation_diagram(scenario, models, config, hardware=True, lcm=lcm)
+    table = HwsimProcessTable(RemoteWorld(lcm), list(person.models))
+    return ImitationSession(built, scenario, person, session, table=table)
+
+
+@dataclass
+class Trials:
+    """The bench's pick trials, one per seed: a seeded target among the known objects and a
+    seeded cluttered layout of it and others; run on a session (its table)."""
+
+    seeds: range
+    known: list[str]
+    instances: list[str]
+    person: SimulatedPerson
+    clutter: int
+    segmenter: TimedCalls
+    cpcvv: TimedCalls
+    bar: tqdm
+
+    def run(self, session: ImitationSession, rows: list[dict], diverged: list[dict]) -> None:
+        for seed in self.seeds:
+            trial_rng = np.random.default_rng(seed)
+            if not self.known:
+                break
+            target = self.known[int(trial_rng.integers(len(self.known)))]
+            others = [n for n in self.instances if n != target]
+            k = min(self.clutter - 1, len(others))
+            picked = [others[i] for i in trial_rng.choice(len(others), size=k, replace=False)]
+            on_table = picked + [target]
+            trial_rng.shuffle(on_table)
+            layout = self.person.clutter_layout(on_table, trial_rng)
+            why = session.arrange(layout)
+            if why:  # the person's tidying, not the robot, failed: no trial (counted apart)
+                diverged.append({"seed": seed, "why": why})
+                self.bar.update()
+                continue
+            before = self.segmenter.seconds + self.cpcvv.seconds
+            row = session.pick(target)
+            locate = self.segmenter.seconds + self.cpcvv.seconds - before
+            rows.append({**row.as_dict(), "seed": seed, "locate_seconds": locate, "on_table": on_table,
+                         "stacked": list(layout.stacked)})
+            self.bar.update()
 
 
 def _learn_seconds(row: RequestRow) -> float | None:

@@ -26,7 +26,7 @@ import torch
 
 from graspdiagram.bench.common import machine_info, median
 from graspdiagram.bench.sets import Chosen, grasp_sets
-from graspdiagram.hwsim.process import hwsim_process
+from graspdiagram.hwsim.process import hwsim_process, rehearsal_scenario
 from graspdiagram.learning.grasp_train import TrainConfig
 from graspdiagram.learning.reptile import ReptileConfig
 from graspdiagram.perception.grasp_net_system import analyse
@@ -34,7 +34,7 @@ from graspdiagram.scaleout import IN_PROCESS, Job, Pool, Resources, in_process
 from graspdiagram.scenario import ObjectPlacement, Pose, RandomPlacement, Scenario, Workspace
 from graspdiagram.single_demo.diagram import build_single_demo_diagram
 from graspdiagram.single_demo.pipeline import SingleDemoConfig
-from graspdiagram.single_demo.rehearsal import build_process_rehearsal, build_rehearsal, rehearsal_scenario
+from graspdiagram.single_demo.rehearsal import build_process_rehearsal, build_rehearsal
 from graspdiagram.single_demo.runner import SingleDemoRunner, record_demonstration
 from graspdiagram.single_demo.trainer import BackgroundTrainer
 from graspdiagram.values import Demonstration

@@ -42,6 +42,10 @@ def register(sub, bench_sub) -> None:
     bench.add_argument("--grasp-clearance", choices=["on", "off"], default="on",
                        help="move a grasp whose fingers or palm would strike a neighbour to a nearby one "
                             "that clears it (off: the transferred grasp as it is)")
+    bench.add_argument("--hwsim-process", action="store_true",
+                       help="teach in simulation, then run the picks on the hardware station against graspdiagram "
+                            "hwsim started in ANOTHER process, on the scenario's LCM bus (hardware.lcm_url; the "
+                            "default udpm URL needs a multicast route), in real time")
     bench.add_argument("--plot", type=Path, help="PNG: confusion matrix and per-object success "
                                                  "(default: beside the JSON file)")
     add_json_option(bench, "the results", required=True)
@@ -118,7 +122,8 @@ def run_bench_imitation(args: argparse.Namespace) -> int:
         store = ObjectStore(Path(tmp) / "objects.db")
         models = load_models(store, args.voice)
         report = run_imitation_bench(base, chosen, learned, models, config, manifest=voice.manifest,
-                                     synthesize=voice.synthesize, progress=sys.stderr.isatty(), plot=plot)
+                                     synthesize=voice.synthesize, progress=sys.stderr.isatty(), plot=plot,
+                                     hwsim_picks=args.hwsim_process)
     report.update(size_cue=args.size_cue, grasp_clearance=args.grasp_clearance)
     out.say(format_summary(report))
     out.write(report)

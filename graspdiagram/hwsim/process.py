@@ -4,6 +4,7 @@ diagram here, the simulated arm there, only LCM between them, as with a real arm
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import signal
 import subprocess
 import sys
@@ -15,6 +16,21 @@ from pydrake.common.yaml import yaml_dump_typed
 
 from graspdiagram.errors import GraspDiagramError
 from graspdiagram.scenario import Scenario
+
+
+REHEARSAL_AGE_LIMIT = 1.0  # s: the least freshness limit of a rehearsal (see rehearsal_scenario)
+
+
+def rehearsal_scenario(scenario: Scenario) -> Scenario:
+    """The scenario with its freshness limits at least REHEARSAL_AGE_LIMIT. In one process the
+    simulation runs slower than real time and one step (a camera frame rendered, a network
+    forward) can hold the wall clock for 100 ms, which a real arm's 50 ms status limit would
+    take for a stopped driver; every other rule (stamps, expiry, modes, holds) stays."""
+    hw = scenario.hardware
+    return dataclasses.replace(scenario, hardware=dataclasses.replace(
+        hw, status_age_limit=max(hw.status_age_limit, REHEARSAL_AGE_LIMIT),
+        gripper_status_age_limit=max(hw.gripper_status_age_limit, REHEARSAL_AGE_LIMIT),
+        camera_age_limit=max(hw.camera_age_limit, REHEARSAL_AGE_LIMIT)))
 
 
 @contextlib.contextmanager

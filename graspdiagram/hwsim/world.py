@@ -108,8 +108,9 @@ class RemoteWorld:
                 "start graspdiagram hwsim with a scenario that has this object, on the same LCM bus")
         return self.poses[instance]
 
-    def request(self, instance: str, X_WO: RigidTransform) -> None:
-        self.lcm.Publish(WORLD_SET_CHANNEL, encode_poses({instance: X_WO}, int(1e6 * time.time())).encode())
+    def request(self, poses: dict[str, RigidTransform]) -> None:
+        """Asks hwsim to put each named object at its pose (all in one step)."""
+        self.lcm.Publish(WORLD_SET_CHANNEL, encode_poses(poses, int(1e6 * time.time())).encode())
 
     def arrived(self, instance: str, X_WO: RigidTransform, tolerance: float = 0.01) -> bool:
         """Whether hwsim reports the object near X_WO (it settles a little once put down)."""

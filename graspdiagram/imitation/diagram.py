@@ -90,9 +90,11 @@ class ImitationDiagram:
 
 
 def build_imitation_diagram(scenario: Scenario, models: Models, config: ImitationConfig | None = None,
-                            meshcat=None, hardware: bool = False, hand_model_file: str | None = None) -> ImitationDiagram:
+                            meshcat=None, hardware: bool = False, hand_model_file: str | None = None,
+                            lcm=None) -> ImitationDiagram:
     """The imitation diagram for the scenario's arm. In simulation `hand_model_file` adds the
-    simulated person's hand (simulated/hand.py's model) and its tracker."""
+    simulated person's hand (simulated/hand.py's model) and its tracker; on hardware the station
+    speaks on `lcm` (default: the scenario's bus)."""
     cfg = config or ImitationConfig()
     if cfg.voice is Voice.AUDIO and models.recognizer is None:
         raise ValueError("Voice.AUDIO needs models.recognizer")  # a programming error, not a user's
@@ -103,7 +105,7 @@ def build_imitation_diagram(scenario: Scenario, models: Models, config: Imitatio
     station = builder.AddNamedSystem("station", make_station(
         scenario, meshcat, hardware=hardware,
         kinematic_models={HAND_INSTANCE: hand_model_file} if with_hand else None,
-        render_on_demand=not hardware))
+        render_on_demand=not hardware, lcm=lcm))
     intrinsics = station.camera_intrinsics
 
     inbox = Inbox()
@@ -152,6 +154,7 @@ def build_imitation_diagram(scenario: Scenario, models: Models, config: Imitatio
     builder.Connect(matcher.GetOutputPort("match"), supervisor.GetInputPort("match"))
     builder.Connect(supervisor.GetOutputPort("target_object"), matcher.GetInputPort("target_object"))
     builder.Connect(supervisor.GetOutputPort("perceive"), segmenter.GetInputPort("enabled"))
+    builder.Connect(supervisor.GetOutputPort("track_hands"), tracker.GetInputPort("enabled"))
     for name in (ports.COLOR_IMAGE, ports.DEPTH_IMAGE, ports.CAMERA_POSE):
         builder.Connect(station.GetOutputPort(name), supervisor.GetInputPort(name))
     builder.Connect(self_mask.GetOutputPort("exclude_mask"), supervisor.GetInputPort("exclude_mask"))
@@ -173,6 +176,10 @@ def build_imitation_diagram(scenario: Scenario, models: Models, config: Imitatio
                                    (supervisor, "motion_command", "motion_command")):
             builder.Connect(system.GetOutputPort(port), view.GetInputPort(into))
         frame_workspace(meshcat)
+    # the station's fault and its reset, as on the single-demo diagram (a hardware station
+    # latches a fault until reset; a simulated one never faults)
+    builder.ExportInput(station.GetInputPort(ports.FAULT_RESET), ports.FAULT_RESET)
+    builder.ExportOutput(station.GetOutputPort(ports.FAULT), ports.FAULT)
     for system, port in ((supervisor, "state"), (supervisor, "outcome"), (supervisor, "request"),
                          (interpreter, "command"), (utterances, "heard"), (matcher, "match")):
         builder.ExportOutput(system.GetOutputPort(port), port if port != "command" else "interpretation")

@@ -52,6 +52,7 @@ def _quadrant_centres(ws: Workspace) -> tuple[tuple[float, float], ...]:
     return tuple((x, y) for x in xs for y in ys)
 
 
+NO_COMMAND = MotionCommand().sequence  # the supervisor's command before its first one
 _DEFAULT_WORKSPACE = Workspace()  # the default scenario's placement.workspace
 
 
@@ -69,6 +70,13 @@ class MotionConfig:
     position_tolerance: float = 0.01  # m
     angle_tolerance: float = 0.05  # rad
     settle_s: float = 0.15  # within tolerance this long: reached
+    # ... and at a view or the grasp pose also still: the measured pose within still_m and
+    # still_rad of where it was still_s ago. A wrist camera's frame is read up to 0.2 s after it
+    # was taken (hwsim: a 10 Hz camera, its render and the bus) and is paired with the pose
+    # measured when it is read; fingers closing on a still arm close where the plan says.
+    still_s: float = 0.3
+    still_m: float = 0.002
+    still_rad: float = 0.005
     move_timeout_s: float = 10.0  # one pose not reached within this: done, not ok
     # The grasp.
     open_width: float | None = None  # approach with the gripper this wide (None: the arm's widest)
@@ -103,6 +111,8 @@ class MotionState:
     gripper: tuple[float, float] = (0.0, 0.0)  # the gripper command [width, force]
     phase_start: float = 0.0
     reached_since: float | None = None  # when the measured pose came within tolerance
+    still_at: RigidTransform | None = None  # the measured pose the arm has stayed near ...
+    still_since: float = 0.0  # ... since then
     goals: tuple[tuple[str, RigidTransform], ...] = ()  # GRASP: (phase, pose) still ahead
     close_width: float = 0.0  # GRASP: the commanded closing width
     status: MotionStatus = MotionStatus()
@@ -179,6 +189,10 @@ class MotionSystem(LeafSystem):
         width, rate, _ = self._gripper_state.Eval(context)
         if command.sequence != s.sequence:
             s = self._start(command, X_meas, t, s)
+        elif command.sequence == NO_COMMAND:
+            # Nothing asked yet: hold where the arm is now. On hardware the first status may come
+            # after initialization, and a pose taken before it is not where the arm is.
+            s = replace(s, target=X_meas)
         elif not s.status.done:
             s = self._advance(s, X_meas, float(width), float(rate), t)
         drake_state.get_mutable_abstract_state(self._state).set_value(s)
@@ -219,7 +233,7 @@ class MotionSystem(LeafSystem):
         return replace(self._go(base, "lower", X_down, t), goals=goals)
 
     def _go(self, s: MotionState, phase: str, target: RigidTransform, t: float) -> MotionState:
-        return replace(s, phase=phase, target=target, phase_start=t, reached_since=None,
+        return replace(s, phase=phase, target=target, phase_start=t, reached_since=None, still_at=None,
                        status=MotionStatus(s.sequence, False, True, phase))
 
     def _fail(self, s: MotionState, reason: str) -> MotionState:
@@ -227,12 +241,13 @@ class MotionSystem(LeafSystem):
 
     def _reached(self, s: MotionState, X_meas: RigidTransform, t: float) -> tuple[MotionState, bool]:
         cfg = self.config
-        dp = np.linalg.norm(X_meas.translation() - s.target.translation())
-        angle = X_meas.rotation().multiply(s.target.rotation().inverse()).ToAngleAxis().angle()
-        if dp > cfg.position_tolerance or angle > cfg.angle_tolerance:
+        if s.still_at is None or _apart(X_meas, s.still_at, cfg.still_m, cfg.still_rad):
+            s = replace(s, still_at=X_meas, still_since=t)
+        if _apart(X_meas, s.target, cfg.position_tolerance, cfg.angle_tolerance):
             return replace(s, reached_since=None), False
         since = t if s.reached_since is None else s.reached_since
-        return replace(s, reached_since=since), t - since + 1e-9 >= cfg.settle_s
+        still = not _needs_still(s.phase) or t - s.still_since + 1e-9 >= cfg.still_s
+        return replace(s, reached_since=since), still and t - since + 1e-9 >= cfg.settle_s
 
     def _advance(self, s: MotionState, X_meas: RigidTransform, width: float, rate: float, t: float) -> MotionState:
         cfg = self.config
@@ -276,6 +291,16 @@ class MotionSystem(LeafSystem):
         elif phase == "open":
             s = replace(s, gripper=(self.open_width, self.config.force))
         return s
+
+
+def _apart(X: RigidTransform, Y: RigidTransform, metres: float, radians: float) -> bool:
+    angle = X.rotation().multiply(Y.rotation().inverse()).ToAngleAxis().angle()
+    return float(np.linalg.norm(X.translation() - Y.translation())) > metres or angle > radians
+
+
+def _needs_still(phase: str) -> bool:
+    """The views (a frame is taken there) and the grasp pose (the fingers close there)."""
+    return phase == "observe" or phase.startswith("scan") or phase == "descend"
 
 
 def motion_system_for(scenario: Scenario, config: MotionConfig | None = None,

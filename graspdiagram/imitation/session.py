@@ -2,7 +2,9 @@
 simulated person teaches objects, tidies the table and asks for objects by voice.
 
 The robot's side is the diagram (built once, never rebuilt); the person acts on the world between
-simulation steps (simulated/person.py) and speaks into the diagram's Inbox. Each request ends in
+simulation steps (simulated/person.py) and speaks into the diagram's Inbox. The world is the
+session's table (imitation/tables.py): the diagram's own simulated station, or hwsim in another
+process beside the diagram on the hardware station (picks only, in real time). Each request ends in
 a RequestRow: what was asked and heard, the supervisor's outcome and steps, and what really
 happened in the simulated world (which object was lifted; the grip error against the
 demonstrated grasp moved by the object's true pose; the wall-clock times).
@@ -17,9 +19,11 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from pydrake.math import RigidTransform
 
+from graspdiagram.errors import GraspDiagramError
 from graspdiagram.geometry import inverse
 from graspdiagram.imitation.diagram import ImitationDiagram
 from graspdiagram.imitation.messages import Outcome, Result
+from graspdiagram.imitation.tables import SimulatedTable
 from graspdiagram.language.interpret import CONFIRM
 from graspdiagram.scenario import Scenario
 from graspdiagram.simulated.person import Layout, SimulatedPerson
@@ -65,23 +69,49 @@ class RequestRow:
 
 
 class ImitationSession:
-    """Runs requests on one built imitation diagram (simulation, with the person's hand)."""
+    """Runs requests on one built imitation diagram at its table (default: the diagram's own
+    simulated station, with the person's hand; imitation/tables.py)."""
 
     def __init__(self, built: ImitationDiagram, scenario: Scenario, person: SimulatedPerson,
-                 config: SessionConfig | None = None, watched: bool = False, on_step=None):
+                 config: SessionConfig | None = None, watched: bool = False, on_step=None, table=None):
         self.built, self.person = built, person
         self.config = config or SessionConfig()
+        self.table = table or SimulatedTable(built.station, person)
         self.simulator = make_simulator(built.diagram, scenario, watched=watched)
+        if self.table.paced:
+            self.simulator.set_target_realtime_rate(1.0)
         self.root = self.simulator.get_mutable_context()
         self.station = built.station
         self.on_step = on_step  # called with the session after every step (e.g. meshcat text)
         self.demonstrated: dict[str, np.ndarray] = {}  # instance -> pinch centre in its true frame O
+        self._fault_reset(0.0)
         self.simulator.Initialize()
-        self.person.withdraw_hand(self._station_context())
+        self.table.withdraw_hand(self.root)
 
     # -- reading the diagram ----------------------------------------------------------------
     def _station_context(self):
         return self.station.GetMyMutableContextFromRoot(self.root)
+
+    def _fault_reset(self, value: float) -> None:
+        self.built.diagram.GetInputPort(ports.FAULT_RESET).FixValue(self.root, [value])
+
+    def start(self, timeout_s: float = 10.0) -> None:
+        """Until the robot's streams flow with no fault and the table reports its objects. A
+        hardware station latches a fault while its streams start: reset is pressed (a rising
+        edge every other step, as a person would press it) until it clears."""
+        end, pressed = self.time + timeout_s, False
+        while self.output(ports.FAULT) or not self.table.ready():
+            if self.time >= end:
+                fault = self.output(ports.FAULT)
+                if fault:
+                    raise GraspDiagramError(f"the robot reports a fault: {fault}",
+                                            "check that the arm (or graspdiagram hwsim) publishes its status")
+                raise GraspDiagramError("the table reports no object poses",
+                                        "start graspdiagram hwsim with the session's objects, on the same LCM bus")
+            pressed = not pressed and bool(self.output(ports.FAULT))
+            self._fault_reset(1.0 if pressed else 0.0)
+            self._advance(self.config.step_s)
+        self._fault_reset(0.0)
 
     def output(self, name: str):
         return self.built.diagram.GetOutputPort(name).Eval(self.root)
@@ -105,8 +135,14 @@ class ImitationSession:
         the simulation diverged while they settled, why (the world is then as it was before)."""
         saved = self.root.Clone()
         try:
-            self.person.apply(self._station_context(), layout)
-            self.settle()
+            self.table.put(self.root, layout)
+            end = self.time + self.config.request_timeout_s
+            while not self.table.arrived(layout):
+                if self.time >= end:
+                    raise GraspDiagramError("the table did not put the objects where the person asked",
+                                            "check that graspdiagram hwsim runs on the same LCM bus")
+                self._advance(self.config.step_s)
+            self.settle(self.config.settle_s + self.table.frames_s)
         except RuntimeError as err:
             return self._restore(saved, err)
         return ""
@@ -125,6 +161,7 @@ class ImitationSession:
     def learn(self, instance: str) -> RequestRow:
         """Teaches `instance` by its spoken name (it should lie alone in view: see
         SimulatedPerson.teach_layout)."""
+        self.table.check_teaching(instance)
         return self._request("learn", instance)
 
     def pick(self, instance: str) -> RequestRow:
@@ -135,7 +172,7 @@ class ImitationSession:
         does until the robot is idle again."""
         row = RequestRow(intent, self.person.spoken_name(instance), instance)
         heights = self._heights()
-        X_WO_taught = self.station.object_pose(self._station_context(), instance)
+        X_WO_taught = self.table.object_pose(self.root, instance)
         wall0, sim0 = time.perf_counter(), self.time
         outcome = None
         saved = self.root.Clone()
@@ -149,7 +186,7 @@ class ImitationSession:
             row.result, row.message = Result.FAILED.value, self._restore(saved, err)
             row.picked = None
             return row
-        self.person.withdraw_hand(self._station_context())
+        self.table.withdraw_hand(self.root)
         if outcome is None:
             row.result = Result.FAILED.value
             row.message = row.message or f"no outcome within {self.config.request_timeout_s:.0f} s"
@@ -201,11 +238,11 @@ class ImitationSession:
                 LOG.info("asked %r: saying the request again", heard.message)
                 self.built.inbox.say(self.person.request(intent, instance, attempt + 1))
             if intent == "learn" and state == "wait for grasp" and not pinched:
-                pose_target = self.person.pinch(self._station_context(), instance, self.station.camera_intrinsics)
+                pose_target = self.table.pinch(self.root, instance, self.station.camera_intrinsics)
                 self.demonstrated[instance] = _in_frame(X_WO_taught, pose_target)
                 pinched = True
             if pinched and state in ("register", "idle"):
-                self.person.withdraw_hand(self._station_context())
+                self.table.withdraw_hand(self.root)
             current = self.output("outcome")
             if outcome is None and current.number > last:
                 outcome = current
@@ -218,19 +255,18 @@ class ImitationSession:
         return outcome
 
     def _heights(self) -> dict[str, float]:
-        ctx = self._station_context()
-        return {name: float(self.station.object_pose(ctx, name).translation()[2]) for name in self.station.objects}
+        return {name: float(self.table.object_pose(self.root, name).translation()[2]) for name in self.table.objects}
 
     def _judge(self, row: RequestRow, before: dict[str, float]) -> None:
         """Which object is up in the gripper now, and how far the grasp is from the demonstrated one."""
-        ctx = self._station_context()
-        rise = {n: self.station.object_pose(ctx, n).translation()[2] - z for n, z in before.items()}
+        rise = {n: self.table.object_pose(self.root, n).translation()[2] - z for n, z in before.items()}
         name, up = max(rise.items(), key=lambda kv: kv[1])
         row.picked = name if up > self.config.lifted_m else None
         demo = self.demonstrated.get(row.instance)
         if row.picked == row.instance and demo is not None:
-            X_WG = self.station.GetOutputPort(ports.EE_POSE).Eval(ctx).GetAsMatrix4()
-            X_WO = self.station.object_pose(ctx, row.instance).GetAsMatrix4()
+            # where the robot reports its hand (on hardware: from the measured joints)
+            X_WG = self.station.GetOutputPort(ports.EE_POSE).Eval(self._station_context()).GetAsMatrix4()
+            X_WO = self.table.object_pose(self.root, row.instance).GetAsMatrix4()
             p_O = (inverse(X_WO) @ np.append(X_WG[:3, 3], 1.0))[:3]
             row.grip_error_cm = float(100 * np.linalg.norm(p_O - demo))
 

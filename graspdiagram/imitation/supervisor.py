@@ -26,7 +26,8 @@ takes them for a neighbour in the way).
 Outputs: `state` (str), `request` (Request or None), `outcome` (the last Outcome),
 `motion_command` (MotionCommand), `target_object` (str or None, for the Matcher), `perceive`
 (bool: the segmenter's enable, true only while segmenting and matching, so the heavy
-perception runs only where its result is read).
+perception runs only where its result is read), `track_hands` (bool: the hand tracker's
+enable, true only while waiting for the person's grasp).
 
 The whole machine lives in one abstract state (a SupervisorState, replaced, never mutated) and
 advances in a periodic unrestricted update; outputs only read it.
@@ -161,6 +162,7 @@ class TaskSupervisor(LeafSystem):
             ("target_object", lambda: AbstractValue.Make(None),
              lambda s: s.request.name if s.request and s.request.intent == PICK else None),
             ("perceive", lambda: AbstractValue.Make(False), lambda s: s.phase in (Phase.SEGMENT, Phase.MATCH)),
+            ("track_hands", lambda: AbstractValue.Make(False), lambda s: s.phase is Phase.WAIT_GRASP),
         ):
             self.DeclareAbstractOutputPort(name, make, self._reader(get), held)
 

@@ -8,13 +8,12 @@ the objects moved and judged over hwsim's world channel (hwsim/world.py)."""
 
 from __future__ import annotations
 
-import dataclasses
-
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.framework import DiagramBuilder
 
 from graspdiagram.hwsim.peer import TRUE_BODY_POSES as HWSIM_TRUE_BODY_POSES
 from graspdiagram.hwsim.peer import HwSim
+from graspdiagram.hwsim.process import rehearsal_scenario
 from graspdiagram.hwsim.world import RemoteWorld
 from graspdiagram.scenario import Scenario
 from graspdiagram.single_demo.diagram import TRUE_BODY_POSES, SingleDemoDiagram, build_single_demo_diagram
@@ -22,21 +21,6 @@ from graspdiagram.single_demo.pipeline import SingleDemoConfig
 from graspdiagram.single_demo.runner import HwsimProcessWorld, SimulatedWorld
 from graspdiagram.single_demo.trainer import BackgroundTrainer
 from graspdiagram.station.hardware.bus import make_lcm
-
-
-REHEARSAL_AGE_LIMIT = 1.0  # s: the least freshness limit of a rehearsal (see rehearsal_scenario)
-
-
-def rehearsal_scenario(scenario: Scenario) -> Scenario:
-    """The scenario with its freshness limits at least REHEARSAL_AGE_LIMIT. In one process the
-    simulation runs slower than real time and one step (a camera frame rendered, a network
-    forward) can hold the wall clock for 100 ms, which a real arm's 50 ms status limit would
-    take for a stopped driver; every other rule (stamps, expiry, modes, holds) stays."""
-    hw = scenario.hardware
-    return dataclasses.replace(scenario, hardware=dataclasses.replace(
-        hw, status_age_limit=max(hw.status_age_limit, REHEARSAL_AGE_LIMIT),
-        gripper_status_age_limit=max(hw.gripper_status_age_limit, REHEARSAL_AGE_LIMIT),
-        camera_age_limit=max(hw.camera_age_limit, REHEARSAL_AGE_LIMIT)))
 
 
 def build_rehearsal(scenario: Scenario, instance: str, trainer: BackgroundTrainer | None = None,

@@ -97,7 +97,7 @@ class HwsimProcessWorld:
         return self.remote.object_pose(instance)
 
     def put(self, root, instance: str, X_WO: RigidTransform) -> None:
-        self.remote.request(instance, X_WO)
+        self.remote.request({instance: X_WO})
 
     def arrived(self, instance: str, X_WO: RigidTransform) -> bool:
         return self.remote.arrived(instance, X_WO)

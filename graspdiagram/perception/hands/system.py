@@ -5,6 +5,9 @@ Output `hand_landmarks`: list[HandLandmarks] (best first; empty when no hand is 
   (ImageDepth32F, optional; with it the landmarks carry 3D points in the camera frame).
 - SimHandTrackerSystem: input `body_poses` (the plant's body poses output); the camera pose is
   fixed (X_WC) or read from the optional `camera_pose` input (RigidTransform).
+Input `enabled` (bool, optional): while false nothing is tracked and the output is empty (the
+imitation supervisor tracks hands only while it waits for a person's grasp; MediaPipe on every
+frame would take a core from the rest of the diagram).
 Tracking runs in a periodic unrestricted update (and at initialization), held in state.
 """
 
@@ -26,6 +29,7 @@ class _HandTrackerSystem(LeafSystem):
     def __init__(self, period: float):
         super().__init__()
         self._state = self.DeclareAbstractState(AbstractValue.Make([]))
+        self._enabled = self.DeclareAbstractInputPort("enabled", AbstractValue.Make(True))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._update)
         self.DeclareAbstractOutputPort(
@@ -39,6 +43,9 @@ class _HandTrackerSystem(LeafSystem):
         raise NotImplementedError
 
     def _update(self, context, state) -> None:
+        if self._enabled.HasValue(context) and not self._enabled.Eval(context):
+            state.get_mutable_abstract_state(self._state).set_value([])
+            return
         hands = self._track(context)
         if hands is not None:
             state.get_mutable_abstract_state(self._state).set_value(hands)
