@@ -20,7 +20,7 @@ def test_the_default_method_is_imitation(capsys):
     from graspdiagram.cli import build_parser
 
     args = build_parser().parse_args(["demo"])
-    assert args.method == "imitation" and args.arm is None and args.voice == "clips"
+    assert args.method == "imitation" and args.arm is None and args.voice is None  # clips; text on hardware
 
 
 def test_bench_imitation_refuses_bad_counts(capsys, tmp_path):
@@ -29,7 +29,10 @@ def test_bench_imitation_refuses_bad_counts(capsys, tmp_path):
     assert not (tmp_path / "x.json").exists()
 
 
-def test_the_imitation_demo_on_the_hardware_station_is_refused_with_what_works(capsys):
-    assert main(["demo", "--headless", "--hardware"]) == 2
+def test_the_voices_that_do_not_fit_the_station_are_refused_with_what_works(capsys):
+    assert main(["demo", "--headless", "--hardware", "--voice", "clips"]) == 2
     err = capsys.readouterr().err
-    assert "single-demo method only" in err and "--method single-demo --hardware" in err
+    assert "the requests are yours" in err and "--voice text" in err and "--voice mic" in err
+    assert main(["demo", "--headless", "--voice", "mic"]) == 2
+    err = capsys.readouterr().err
+    assert "in simulation the simulated person speaks" in err and "--hardware" in err

@@ -71,3 +71,77 @@ def test_a_single_demo_bench_runs_against_hwsim_in_another_process(tmp_path):
     (row,) = result["rows"]
     assert row["lift_height"] is not None  # judged on the world's true poses, from the other process
     assert row["phase"] in ("done", "failed") and row["sim_seconds"] > 0
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(_namespace_reason() is not None, reason=str(_namespace_reason()))
+def test_an_imitation_pick_runs_against_hwsim_in_another_process(tmp_path):
+    # bench imitation --hwsim-process: the object is taught in simulation (hwsim has no person's
+    # hand), then picked by the imitation diagram on the hardware station: its frames, status
+    # and commands over LCM only; the layout put down and the pick judged over the world channel
+    out = tmp_path / "bench.json"
+    python = sys.executable
+    script = (f"{NAMESPACE_SETUP} && {python} -m graspdiagram.cli bench imitation --arm gen3 --set dev --seed 20 "
+              f"--objects 1 --unlearned 1 --clutter 2 --trials 1 --voice text --hwsim-process --json {out}")
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    run = subprocess.run(["unshare", "-n", "sh", "-c", script], cwd=REPO, env=env, capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    result = json.loads(out.read_text())
+    assert result["station"].startswith("hardware station against hwsim in another process")
+    learn, pick = result["rows"]
+    assert learn["intent"] == "learn" and learn["success"], learn
+    steps = {s["step"]: s["detail"] for s in pick["steps"]}
+    assert "2 segment(s)" in steps["segment"], pick  # both objects seen in hwsim's frames
+    assert steps["match"].startswith("candidate"), pick
+    assert pick["success"] and pick["picked"] == pick["instance"], pick  # judged on hwsim's true poses
+    assert pick["grip_error_cm"] < 2.0, pick
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(_namespace_reason() is not None, reason=str(_namespace_reason()))
+def test_the_imitation_console_picks_a_stored_object_from_hwsim_in_another_process(tmp_path):
+    # `demo --hardware` (imitation): the small box taught in simulation into a store on disk;
+    # then a typed request, the diagram on the hardware station, hwsim in its own process with
+    # the box and a banana on its table. No truth is read: the row is what the robot reports.
+    import numpy as np
+
+    from graspdiagram.bench.imitation import bench_scenario
+    from graspdiagram.commands.imitation import load_models, person_voice
+    from graspdiagram.imitation.diagram import ImitationConfig, Voice, build_imitation_diagram
+    from graspdiagram.imitation.session import ImitationSession
+    from graspdiagram.scenario import Scenario
+    from graspdiagram.simulated.hand import hand_model_path
+    from graspdiagram.simulated.person import SimulatedPerson
+    from graspdiagram.store import ObjectStore
+
+    store = tmp_path / "objects.db"
+    scenario = bench_scenario(Scenario(arm="gen3"), ["small_box"])
+    built = build_imitation_diagram(scenario, load_models(ObjectStore(store), "text"), ImitationConfig(voice=Voice.TEXT),
+                                    hand_model_file=str(hand_model_path()))
+    person = SimulatedPerson(built.station, built.hand_model, scenario.placement.workspace, person_voice("text"))
+    session = ImitationSession(built, scenario, person)
+    session.arrange(person.teach_layout("small_box", np.random.default_rng(0)))
+    assert session.learn("small_box").success
+
+    (tmp_path / "scenario.yaml").write_text(
+        "arm: gen3\nobjects:\n  - {name: small_box, pose: {xyz: [0.50, 0.04, 0.0], rpy_deg: [0, 0, 30]}}\n"
+        "  - {name: banana, pose: {xyz: [0.46, -0.08, 0.0], rpy_deg: [0, 0, -20]}}\n"
+        "hardware: {status_age_limit: 1.0, gripper_status_age_limit: 1.0, camera_age_limit: 1.0}\n")
+    out = tmp_path / "console.json"
+    python = sys.executable
+    script = (f"{NAMESPACE_SETUP} && "
+              f"{python} -m graspdiagram.cli hwsim --scenario {tmp_path}/scenario.yaml > {tmp_path}/hwsim.log 2>&1 & "
+              f"peer=$!; printf 'pick up the small box\\nquit\\n' | {python} -m graspdiagram.cli demo --hardware "
+              f"--scenario {tmp_path}/scenario.yaml --store {store} --json {out}; status=$?; "
+              f"kill $peer; wait $peer; exit $status")
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    run = subprocess.run(["unshare", "-n", "sh", "-c", script], cwd=REPO, env=env, capture_output=True, text=True,
+                         timeout=240)
+    assert run.returncode == 0, run.stderr[-3000:] + (tmp_path / "hwsim.log").read_text()[-2000:]
+    result = json.loads(out.read_text())
+    assert result["station"] == "hardware"
+    (row,) = result["rows"]
+    assert row["intent"] == "pick" and row["name"] == "small box", row
+    assert row["result"] == "done" and "holding" in row["message"], row
+    assert row["picked"] is None  # a real lab reads no truth

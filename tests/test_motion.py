@@ -84,6 +84,34 @@ def test_holds_where_it_starts_with_the_gripper_open():
     assert (status.sequence, status.done, status.ok) == (0, True, True)
 
 
+def test_before_the_first_command_it_holds_where_the_arm_is_measured_now():
+    # On hardware the first status may arrive after initialization: the pose measured then
+    # (the model's default) is not where the arm is, and holding it would move the arm.
+    rig = Rig()
+    rig.run(0.06, ideal_arm=False)  # the station reporting its default pose
+    rig.pose = RigidTransform(HOME.rotation(), [0.40, -0.10, 0.35])  # the first real status
+    rig.run(0.1, ideal_arm=False)
+    assert _same(rig.pose_command(), rig.pose)
+
+
+def test_a_view_is_reached_only_once_the_arm_is_still():
+    # Within the tolerance but still moving (a frame taken now would be paired with another
+    # pose): not reached; still for still_s: reached.
+    rig = Rig()
+    cmd = rig.send(Motion.OBSERVE)
+    rig.run(0.04, ideal_arm=False)
+    target = rig.pose_command()
+    for k in range(50):  # 1 s of 4 mm sway about the target, every step
+        rig.pose = RigidTransform(target.rotation(), target.translation() + [0.004 * (-1) ** k, 0.0, 0.0])
+        rig.run(0.02, ideal_arm=False)
+    assert not rig.status().done
+    rig.pose = target
+    rig.run(MotionConfig().still_s - 0.06, ideal_arm=False)
+    assert not rig.status().done
+    rig.run(0.1, ideal_arm=False)
+    assert rig.status().done and rig.status().ok and rig.status().sequence == cmd.sequence
+
+
 def test_observe_pose_puts_the_camera_over_the_workspace_centre_looking_down():
     rig = Rig()
     cmd = rig.send(Motion.OBSERVE)

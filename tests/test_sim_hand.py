@@ -125,6 +125,14 @@ def test_sim_tracker_system_in_a_diagram(demo):
     diagram.ExecuteInitializationEvents(context)
     (seen,) = tracker.GetOutputPort("hand_landmarks").Eval(tracker.GetMyContextFromRoot(context))
     assert np.allclose(seen.pixels, demo.hands[0].pixels, atol=1e-6)
+    # switched off (the supervisor waits for no grasp): nothing tracked, nothing held
+    tracker_context = tracker.GetMyMutableContextFromRoot(context)
+    tracker.GetInputPort("enabled").FixValue(tracker_context, False)
+    diagram.ExecuteInitializationEvents(context)
+    assert tracker.GetOutputPort("hand_landmarks").Eval(tracker_context) == []
+    tracker.GetInputPort("enabled").FixValue(tracker_context, True)
+    diagram.ExecuteInitializationEvents(context)
+    assert len(tracker.GetOutputPort("hand_landmarks").Eval(tracker_context)) == 1
 
 
 def test_hand_mask_keeps_the_hand_out_of_the_prompted_segment(demo):

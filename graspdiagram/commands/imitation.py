@@ -171,6 +171,10 @@ def run_imitation_demo(args: argparse.Namespace) -> int:
     from graspdiagram.simulated.voice import check_recording
     from graspdiagram.store import ObjectStore
 
+    voice_name = args.voice or "clips"
+    if voice_name == "mic":
+        raise GraspDiagramError("--voice mic listens to you on the real arm: in simulation the simulated person speaks",
+                                "use --voice clips or text (add --say FILE for your own recording), or --hardware")
     recordings = tuple(str(check_recording(p)) for p in args.say)
     script = DemoScript(seed=args.seed, recordings=recordings)
     base = scenario_from(args.scenario, args.arm or (None if args.scenario else "gen3"))
@@ -184,10 +188,10 @@ def run_imitation_demo(args: argparse.Namespace) -> int:
         out.say(f"meshcat: {meshcat.web_url()}  (the controls panel shows what the robot heard and does)")
     with tempfile.TemporaryDirectory(prefix="graspdiagram-demo-") as tmp:
         store = ObjectStore(args.store or Path(tmp) / "objects.db")
-        out.say(f"loading the models (voice: {args.voice}) ...")
-        models = load_models(store, args.voice)
-        voice = person_voice(args.voice)
-        config = ImitationConfig(voice=Voice.TEXT if args.voice == "text" else Voice.AUDIO)
+        out.say(f"loading the models (voice: {voice_name}) ...")
+        models = load_models(store, voice_name)
+        voice = person_voice(voice_name)
+        config = ImitationConfig(voice=Voice.TEXT if voice_name == "text" else Voice.AUDIO)
         built = build_imitation_diagram(scenario, models, config, meshcat=meshcat,
                                         hand_model_file=str(hand_model_path()))
         person = SimulatedPerson(built.station, built.hand_model, scenario.placement.workspace, voice)
@@ -195,7 +199,56 @@ def run_imitation_demo(args: argparse.Namespace) -> int:
         rows = run_demo_script(session, person, script, out.say)
     out.say(results_table(rows))
     picks = [r for r in rows if r.intent == "pick"]
-    out.write({"method": "imitation", "arm": scenario.arm, "voice": args.voice,
+    out.write({"method": "imitation", "arm": scenario.arm, "voice": voice_name,
                "picks_ok": sum(r.success for r in picks), "picks": len(picks),
+               "rows": [r.as_dict() for r in rows]})
+    return 0
+
+
+def run_imitation_console(args: argparse.Namespace) -> int:
+    """`graspdiagram demo --hardware` (imitation): the imitation diagram on the hardware station,
+    requests from the console (typed, or the microphone), the object store on disk."""
+    from functools import partial
+
+    from graspdiagram.imitation.console import ConsoleRequests, ConsoleVoice, run_console
+    from graspdiagram.imitation.demo import results_table
+    from graspdiagram.imitation.diagram import ImitationConfig, Voice, build_imitation_diagram
+    from graspdiagram.imitation.session import ImitationSession
+    from graspdiagram.imitation.tables import LabTable
+    from graspdiagram.language.audio import load_audio, record_microphone
+    from graspdiagram.paths import default_store_path
+    from graspdiagram.scenario import scenario_from
+    from graspdiagram.simulated.voice import check_recording
+    from graspdiagram.store import ObjectStore
+
+    voice = ConsoleVoice(args.voice or "text") if args.voice != "clips" else None
+    if voice is None:
+        raise GraspDiagramError("--voice clips plays the simulated person's clips: on the real arm the requests are yours",
+                                "use --voice text (type each request) or --voice mic (press Enter, then speak)")
+    check_range("listen-s", args.listen_s, 0, low_open=True)
+    recordings = [load_audio(check_recording(p)) for p in args.say]
+    audio = voice is ConsoleVoice.MIC or bool(recordings)
+    if recordings and voice is ConsoleVoice.TEXT:
+        raise GraspDiagramError("--say plays recordings through Whisper, which --voice text leaves out",
+                                "add --voice mic (your recordings first, then the microphone)")
+    out = Output(args.json)
+    scenario = scenario_from(args.scenario, args.arm or (None if args.scenario else "gen3"))
+    store_path = args.store or default_store_path()
+    out.say(f"object store {store_path}; loading the models ...")
+    models = load_models(ObjectStore(store_path), "clips" if audio else "text")
+    built = build_imitation_diagram(scenario, models, ImitationConfig(voice=Voice.AUDIO if audio else Voice.TEXT),
+                                    hardware=True)
+    session = ImitationSession(built, scenario, None, table=LabTable())
+    out.say(f"hardware station on {scenario.hardware.lcm_url or 'the default LCM bus'}: waiting for the arm ...")
+    session.start(timeout_s=60.0)
+    known = ", ".join(models.store.object_names()) or "none yet"
+    out.say(f"ready (known objects: {known}). " + ("Press Enter, then speak" if voice is ConsoleVoice.MIC
+                                                  else "Type a request") + ", e.g. 'learn the mug' or "
+            "'pick up the mug'; 'quit' to stop.")
+    record = partial(record_microphone, args.listen_s) if voice is ConsoleVoice.MIC else None
+    requests = ConsoleRequests(sys.stdin, voice, record=record, first=recordings)
+    rows = run_console(session, requests, out.say)
+    out.say(results_table(rows))
+    out.write({"method": "imitation", "arm": scenario.arm, "station": "hardware", "voice": voice.value,
                "rows": [r.as_dict() for r in rows]})
     return 0

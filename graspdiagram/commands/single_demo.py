@@ -35,14 +35,19 @@ def register(sub, bench_sub) -> None:
     add_store_option(demo)
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--headless", action="store_true", help="no meshcat; run as fast as possible")
-    demo.add_argument("--voice", choices=["clips", "text"], default="clips",
-                      help="imitation: the shipped spoken clips through Whisper, or plain text (no ASR)")
+    demo.add_argument("--voice", choices=["clips", "text", "mic"], default=None,
+                      help="imitation in simulation: the shipped spoken clips through Whisper (default), or plain "
+                           "text (no ASR); on --hardware: text (type each request, the default) or mic (press "
+                           "Enter, then speak for --listen-s seconds)")
+    demo.add_argument("--listen-s", type=float, default=3.0, help="imitation --hardware --voice mic: seconds recorded")
     demo.add_argument("--say", nargs="+", type=Path, default=[], metavar="FILE",
                       help="imitation: your own recordings (WAV), played as extra requests at the end")
     demo.add_argument("--hardware", action="store_true",
-                      help="single-demo: the same diagram on the hardware station (the scenario's hardware: "
-                           "section), rehearsed against `graspdiagram hwsim --scenario FILE` running beside it "
-                           "with the object in its scenario (hwsim's world channel moves and judges the object)")
+                      help="the same diagram on the hardware station (the scenario's hardware: section), on the "
+                           "real arm or against `graspdiagram hwsim --scenario FILE` running beside it. single-demo: "
+                           "hwsim's world channel moves and judges the object. imitation: your requests from the "
+                           "console (--voice), a person in front of the wrist camera teaches, the store (--store) "
+                           "keeps what was learned, also in simulation")
     add_json_option(demo, "the demonstration, training and attempt results")
     demo.set_defaults(func=run_demo)
 
@@ -85,14 +90,9 @@ def run_demo(args) -> int:
     check_range("attempts", args.attempts, 0)
     check_range("iterations", args.iterations, 1)
     if args.method == "imitation":
-        if args.hardware:
-            raise GraspDiagramError(
-                "--hardware runs the single-demo method only: the imitation diagram on the hardware station "
-                "has no rehearsal peer yet (hwsim has no person to show grasps or speak)",
-                "use --method single-demo --hardware, or the imitation demo in simulation")
-        from graspdiagram.commands.imitation import run_imitation_demo
+        from graspdiagram.commands.imitation import run_imitation_console, run_imitation_demo
 
-        return run_imitation_demo(args)
+        return run_imitation_console(args) if args.hardware else run_imitation_demo(args)
     if args.arm is None and args.scenario is None:
         args.arm = "panda"
     from graspdiagram.single_demo.session import run_single_demo_session

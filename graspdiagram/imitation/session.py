@@ -258,7 +258,10 @@ class ImitationSession:
         return {name: float(self.table.object_pose(self.root, name).translation()[2]) for name in self.table.objects}
 
     def _judge(self, row: RequestRow, before: dict[str, float]) -> None:
-        """Which object is up in the gripper now, and how far the grasp is from the demonstrated one."""
+        """Which object is up in the gripper now, and how far the grasp is from the demonstrated one
+        (nothing where the table reads no truth: a real lab)."""
+        if not before:
+            return
         rise = {n: self.table.object_pose(self.root, n).translation()[2] - z for n, z in before.items()}
         name, up = max(rise.items(), key=lambda kv: kv[1])
         row.picked = name if up > self.config.lifted_m else None

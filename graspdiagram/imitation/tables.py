@@ -6,6 +6,7 @@
                        station: objects are put down and their true poses read over hwsim's
                        world channel (hwsim/world.py), in real time; hwsim has no person's
                        hand, so objects are taught in simulation first (the store carries over)
+    LabTable           a real lab: nothing to read or move; the person is real (the console)
 
 The session (imitation/session.py) speaks for the person and judges the picks on the table's
 poses; the robot's diagram never sees them.
@@ -104,3 +105,34 @@ class HwsimProcessTable:
 
     def withdraw_hand(self, root) -> None:
         """No hand to withdraw."""
+
+
+class LabTable:
+    """A real table in a lab: the objects are where a person put them and no truth is read
+    (picks are reported as the robot saw them); a real person shows the grasps."""
+
+    paced = True
+    frames_s = 0.0
+
+    @property
+    def objects(self) -> list[str]:
+        return []
+
+    def ready(self) -> bool:
+        return True
+
+    def object_pose(self, root, instance: str) -> RigidTransform:
+        raise GraspDiagramError(f"no true pose of {instance!r} in a real lab",
+                                "judge the pick by eye (the session reports what the robot did)")
+
+    def put(self, root, layout: Layout) -> None:
+        raise GraspDiagramError("nobody simulated moves objects in a real lab", "move them yourself")
+
+    def arrived(self, layout: Layout) -> bool:
+        return True
+
+    def check_teaching(self, instance: str) -> None:
+        """A real person teaches: show the grasp to the wrist camera when the robot waits for it."""
+
+    def withdraw_hand(self, root) -> None:
+        """The person takes their hand away themselves."""
