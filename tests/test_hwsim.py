@@ -98,3 +98,19 @@ def test_hwsim_alone_reports_its_real_time_factor():
     assert report.simulated_s == pytest.approx(0.5)
     assert report.realtime_factor <= 1.05  # paced: never faster than real time
     assert all("cannot keep real time" in line for line in lines)
+
+
+def test_an_interrupted_run_still_reports_what_ran():
+    # `graspdiagram hwsim` runs until Ctrl-C; its report (rehearsals read it) covers the run
+    peer = HwSim(without_cameras(Scenario(arm="panda")))
+    simulator = Simulator(peer)
+    simulator.Initialize()
+
+    def stop_after_a_while(context):
+        if context.get_time() >= 0.3 - 1e-9:
+            raise KeyboardInterrupt
+
+    report = run_paced(simulator, float("inf"), between=stop_after_a_while, step=0.1)
+    assert report.interrupted
+    assert report.simulated_s == pytest.approx(0.3) and report.wall_s > 0.2
+    assert 0.5 < report.realtime_factor <= 1.05

@@ -131,7 +131,7 @@ def test_the_imitation_console_picks_a_stored_object_from_hwsim_in_another_proce
     out = tmp_path / "console.json"
     python = sys.executable
     script = (f"{NAMESPACE_SETUP} && "
-              f"{python} -m graspdiagram.cli hwsim --scenario {tmp_path}/scenario.yaml > {tmp_path}/hwsim.log 2>&1 & "
+              f"{python} -m graspdiagram.cli hwsim --scenario {tmp_path}/scenario.yaml --duration 200 > {tmp_path}/hwsim.log 2>&1 & "
               f"peer=$!; printf 'pick up the small box\\nquit\\n' | {python} -m graspdiagram.cli demo --hardware "
               f"--scenario {tmp_path}/scenario.yaml --store {store} --json {out}; status=$?; "
               f"kill $peer; wait $peer; exit $status")

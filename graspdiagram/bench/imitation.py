@@ -136,18 +136,22 @@ def run_imitation_bench(base: Scenario, chosen: Chosen, learned: int, models: Mo
         bar.update()
     wall_trials = time.perf_counter()
     trials = Trials(chosen.seeds, known, instances, person, config.clutter, segmenter, cpcvv, bar)
+    hwsim = None
     if hwsim_picks:
         rehearsed = rehearsal_scenario(scenario)
-        with hwsim_process(rehearsed):
+        with hwsim_process(rehearsed) as child:
             picks = hwsim_process_session(rehearsed, timed, imitation, person, config.session)
             picks.demonstrated = dict(session.demonstrated)
             picks.start(timeout_s=60.0)  # hwsim's first frames (its renderer starting) take a while
             trials.run(picks, rows, diverged)
+        hwsim = child.report
     else:
         trials.run(session, rows, diverged)
     bar.close()
     report = summarize(rows, base.arm, chosen, learned, config)
     report["station"] = (HWSIM_PROCESS_STATION if hwsim_picks else "simulated")
+    if hwsim is not None:  # how well hwsim kept real time beside the diagram
+        report["hwsim"] = {**hwsim, "windows_behind_count": len(hwsim["windows_behind"])}
     report["layouts_diverged"] = diverged
     report.update(build_seconds=build_s, trials_wall_seconds=time.perf_counter() - wall_trials,
                   machine=machine_info(), load_average=os.getloadavg())
@@ -189,6 +193,8 @@ class Trials:
             trial_rng = np.random.default_rng(seed)
             if not self.known:
                 break
+            # a hardware fault of the trial before (its row says so) is reset, as a person would
+            session.start()
             target = self.known[int(trial_rng.integers(len(self.known)))]
             others = [n for n in self.instances if n != target]
             k = min(self.clutter - 1, len(others))

@@ -69,9 +69,10 @@ def object_trials(shared: tuple[Scenario, SingleDemoConfig, list[Demonstration],
                                    placement=RandomPlacement(workspace=TRIAL_AREA))
     trainer = BackgroundTrainer(config, earlier=demos[:k], seed=seed)
     if station is BenchStation.HWSIM_PROCESS:
-        with hwsim_process(rehearsal_scenario(scenario)):
+        with hwsim_process(rehearsal_scenario(scenario)) as child:
             built, world = build_process_rehearsal(scenario, name, trainer, config)
-            return _run_object(SingleDemoRunner(built, scenario, world=world), name, config, trials)
+            done = _run_object(SingleDemoRunner(built, scenario, world=world), name, config, trials)
+        return {**done, "hwsim": child.report}  # how well hwsim kept real time beside the diagram
     if station is BenchStation.REHEARSAL:
         built, world = build_rehearsal(scenario, name, trainer, config)
         return _run_object(SingleDemoRunner(built, scenario, world=world), name, config, trials)
@@ -161,5 +162,6 @@ def bench_single_demo(base: Scenario, trials: int, chosen: Chosen, iterations: i
         "training": per_object,
         "trial_area": dataclasses.asdict(TRIAL_AREA),
         "rows": rows,
+        **({"hwsim": [d["hwsim"] for d in done]} if station is BenchStation.HWSIM_PROCESS else {}),
         **pool.describe(),
     }

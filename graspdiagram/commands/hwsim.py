@@ -25,7 +25,7 @@ def run_hwsim(args) -> int:
     from pydrake.systems.analysis import Simulator
 
     from graspdiagram.commands.options import Output
-    from graspdiagram.hwsim.pacing import run_paced
+    from graspdiagram.hwsim.pacing import BEHIND, run_paced
     from graspdiagram.hwsim.peer import HwSim
     from graspdiagram.hwsim.world import WORLD_SET_CHANNEL, WORLD_STATE_CHANNEL
     from graspdiagram.scenario import load_scenario
@@ -46,16 +46,13 @@ def run_hwsim(args) -> int:
             f"world (rehearsals only) on {WORLD_STATE_CHANNEL}, {WORLD_SET_CHANNEL}")
     simulator = Simulator(peer)
     simulator.Initialize()
-    report = None
-    try:
-        report = run_paced(simulator, args.duration if args.duration is not None else float("inf"),
-                           report=lambda line: print(line, file=sys.stderr), between=peer.world_server.apply)
-    except KeyboardInterrupt:
-        pass
+    report = run_paced(simulator, args.duration if args.duration is not None else float("inf"),
+                       report=lambda line: print(line, file=sys.stderr), between=peer.world_server.apply)
     t = simulator.get_context().get_time()
-    summary = {"arm": scenario.arm, "simulated_s": t,
-               "realtime_factor": report.realtime_factor if report else None,
-               "windows_behind": [list(w) for w in report.windows_behind] if report else []}
-    out.say(f"hwsim ran {t:.1f} s" + (f" at {report.realtime_factor:.2f}x real time" if report else ""))
+    summary = {"arm": scenario.arm, "simulated_s": t, "wall_s": report.wall_s,
+               "realtime_factor": report.realtime_factor, "interrupted": report.interrupted,
+               "windows_behind": [list(w) for w in report.windows_behind]}
+    out.say(f"hwsim ran {t:.1f} s at {report.realtime_factor:.2f}x real time, "
+            f"{len(report.windows_behind)} one-second windows below {BEHIND:.2f}x")
     out.write(summary)
     return 0

@@ -16,7 +16,6 @@ from graspdiagram.commands.options import (
     check_range,
     scaleout_from,
 )
-from graspdiagram.errors import GraspDiagramError
 
 METHODS = ("single-demo", "imitation")
 

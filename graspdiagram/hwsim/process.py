@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import json
 import signal
 import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from pydrake.common.yaml import yaml_dump_typed
@@ -33,27 +35,39 @@ def rehearsal_scenario(scenario: Scenario) -> Scenario:
         camera_age_limit=max(hw.camera_age_limit, REHEARSAL_AGE_LIMIT)))
 
 
+@dataclass
+class HwsimChild:
+    """A running `graspdiagram hwsim` child; `report` is its real-time report (hwsim's --json:
+    realtime_factor, windows_behind, ...) once the block has ended, None if it wrote none."""
+
+    process: subprocess.Popen
+    report: dict | None = None
+
+
 @contextlib.contextmanager
-def hwsim_process(scenario: Scenario, startup_s: float = 60.0):
+def hwsim_process(scenario: Scenario):
     """Runs `graspdiagram hwsim` on the scenario (its hardware section names the bus) until the
     block ends; raises with hwsim's log where it exits early."""
     with tempfile.TemporaryDirectory(prefix="graspdiagram-hwsim-") as tmp:
-        path, log_path = Path(tmp) / "scenario.yaml", Path(tmp) / "hwsim.log"
+        path, log_path, report_path = (Path(tmp) / name for name in ("scenario.yaml", "hwsim.log", "hwsim.json"))
         path.write_text(yaml_dump_typed(scenario))
         with open(log_path, "w") as log:
-            process = subprocess.Popen([sys.executable, "-m", "graspdiagram.cli", "hwsim", "--scenario", str(path)],
-                                       stdout=log, stderr=subprocess.STDOUT)
+            process = subprocess.Popen([sys.executable, "-m", "graspdiagram.cli", "hwsim", "--scenario", str(path),
+                                        "--json", str(report_path)], stdout=log, stderr=subprocess.STDOUT)
+        child = HwsimChild(process)
         try:
             time.sleep(0.5)
             if process.poll() is not None:
                 raise GraspDiagramError(f"graspdiagram hwsim exited at once: {log_path.read_text()[-800:]}",
                                         "run it alone with the same scenario to see why")
-            yield process
+            yield child
         finally:
             if process.poll() is None:
-                process.send_signal(signal.SIGINT)  # hwsim's clean stop
+                process.send_signal(signal.SIGINT)  # hwsim's clean stop: it writes its report
                 try:
                     process.wait(timeout=10)
                 except subprocess.TimeoutExpired:
                     process.kill()
                     process.wait()
+            if report_path.exists():
+                child.report = json.loads(report_path.read_text())

@@ -28,6 +28,7 @@ from graspdiagram.language.interpret import CONFIRM
 from graspdiagram.scenario import Scenario
 from graspdiagram.simulated.person import Layout, SimulatedPerson
 from graspdiagram.station import ports
+from graspdiagram.station.fault_reset import FaultReset
 from graspdiagram.station.simulator import make_simulator
 
 LOG = logging.getLogger("graspdiagram.session")
@@ -84,7 +85,7 @@ class ImitationSession:
         self.station = built.station
         self.on_step = on_step  # called with the session after every step (e.g. meshcat text)
         self.demonstrated: dict[str, np.ndarray] = {}  # instance -> pinch centre in its true frame O
-        self._fault_reset(0.0)
+        self._resets = FaultReset(built.diagram, self.root)
         self.simulator.Initialize()
         self.table.withdraw_hand(self.root)
 
@@ -92,26 +93,19 @@ class ImitationSession:
     def _station_context(self):
         return self.station.GetMyMutableContextFromRoot(self.root)
 
-    def _fault_reset(self, value: float) -> None:
-        self.built.diagram.GetInputPort(ports.FAULT_RESET).FixValue(self.root, [value])
+    def _fault_note(self) -> str:
+        """What the station reports as a fault (a hardware station holds until reset)."""
+        fault = self._resets.fault
+        return f" (station fault: {fault})" if fault else ""
 
     def start(self, timeout_s: float = 10.0) -> None:
-        """Until the robot's streams flow with no fault and the table reports its objects. A
-        hardware station latches a fault while its streams start: reset is pressed (a rising
-        edge every other step, as a person would press it) until it clears."""
-        end, pressed = self.time + timeout_s, False
-        while self.output(ports.FAULT) or not self.table.ready():
-            if self.time >= end:
-                fault = self.output(ports.FAULT)
-                if fault:
-                    raise GraspDiagramError(f"the robot reports a fault: {fault}",
-                                            "check that the arm (or graspdiagram hwsim) publishes its status")
-                raise GraspDiagramError("the table reports no object poses",
-                                        "start graspdiagram hwsim with the session's objects, on the same LCM bus")
-            pressed = not pressed and bool(self.output(ports.FAULT))
-            self._fault_reset(1.0 if pressed else 0.0)
-            self._advance(self.config.step_s)
-        self._fault_reset(0.0)
+        """Until the robot's streams flow with no fault and the table reports its objects
+        (FaultReset), or gives up after `timeout_s` simulated s."""
+        self._resets.until_clear(lambda: self._advance(self.config.step_s), lambda: self.time, timeout_s,
+                                 not_before=self.config.step_s,
+                                 ready=self.table.ready, not_ready=GraspDiagramError(
+                                     "the table reports no object poses",
+                                     "start graspdiagram hwsim with the session's objects, on the same LCM bus"))
 
     def output(self, name: str):
         return self.built.diagram.GetOutputPort(name).Eval(self.root)
@@ -191,7 +185,7 @@ class ImitationSession:
             row.result = Result.FAILED.value
             row.message = row.message or f"no outcome within {self.config.request_timeout_s:.0f} s"
             return row
-        row.result, row.message = outcome.result.value, outcome.message
+        row.result, row.message = outcome.result.value, outcome.message + self._fault_note()
         row.heard = outcome.request.text if outcome.request else ""
         row.steps = [{"step": s.step, "seconds": round(s.seconds, 3), "detail": s.detail,
                       "compute_s": round(s.compute_s, 4)} for s in outcome.steps]

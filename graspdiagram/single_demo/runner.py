@@ -34,6 +34,7 @@ from graspdiagram.single_demo.operator import demonstration_script
 from graspdiagram.single_demo.pipeline import SingleDemoConfig
 from graspdiagram.single_demo.supervisor import Attempt, Demonstrate, Learn, Phase, SupervisorStatus
 from graspdiagram.station import ports
+from graspdiagram.station.fault_reset import FaultReset
 from graspdiagram.station.objects import object_info
 from graspdiagram.station.placement import model_of_instance
 from graspdiagram.station.simulator import make_simulator
@@ -121,7 +122,7 @@ class SingleDemoRunner:
         self.root = self.simulator.get_mutable_context()
         self._diagram_context = (self.root if self.world.diagram is built.diagram
                                  else built.diagram.GetMyContextFromRoot(self.root))
-        self._fault_reset(0.0)
+        self._resets = FaultReset(built.diagram, self._diagram_context)
         self.simulator.Initialize()
 
     @property
@@ -137,30 +138,18 @@ class SingleDemoRunner:
         """The monitor's verdicts, one per ended attempt, in order."""
         return self.built.diagram.GetOutputPort("results").Eval(self._diagram_context)
 
-    def _fault_reset(self, value: float) -> None:
-        port = self.built.diagram.GetInputPort(ports.FAULT_RESET)
-        port.FixValue(self._diagram_context, [value])
-
     @property
     def fault(self) -> str:
-        return self.built.diagram.GetOutputPort(ports.FAULT).Eval(self._diagram_context)
+        return self._resets.fault
 
     def start(self, timeout_s: float = 10.0) -> None:
-        """Until the robot's streams flow with no fault. A hardware station latches a fault while
-        its streams start; the runner presses reset (a rising edge every other step, as a person
-        would press it) until the fault clears, or gives up after `timeout_s` simulated s."""
-        end, pressed = self.time + timeout_s, False
-        while self.fault or self.time < self.config.step_s or not self.world.ready():
-            if self.time >= end:
-                if not self.fault:
-                    raise GraspDiagramError("the world reports no object poses",
-                                            "start graspdiagram hwsim with the object, on the same LCM bus")
-                raise GraspDiagramError(f"the robot reports a fault: {self.fault}",
-                                        "check that the arm (or graspdiagram hwsim) publishes its status")
-            pressed = not pressed and bool(self.fault)
-            self._fault_reset(1.0 if pressed else 0.0)
-            self._advance()
-        self._fault_reset(0.0)
+        """Until the robot's streams flow with no fault and the world is ready (FaultReset), or
+        gives up after `timeout_s` simulated s."""
+        self._resets.until_clear(self._advance, lambda: self.time, timeout_s, ready=self.world.ready,
+                                 not_before=self.config.step_s,
+                                 not_ready=GraspDiagramError(
+                                     "the world reports no object poses",
+                                     "start graspdiagram hwsim with the object, on the same LCM bus"))
 
     def _object_pose(self, instance: str) -> RigidTransform:
         return self.world.object_pose(self.root, instance)
