@@ -9,6 +9,11 @@ demonstrated pinch point, both in the object's true frame. Timings are wall cloc
 machine: learn (the registration's computation), locate (segmentation and CP-CVV matching over
 every view of a request) and request-to-lift (end of the spoken request to the object lifted
 and held, everything included).
+
+With --hwsim-process the objects are taught as above, then the same trials run with the
+imitation diagram on the hardware station against graspdiagram hwsim in a child process, in
+real time: the layouts are put down and the picks judged over hwsim's world channel, and hwsim's
+own real-time report goes into the JSON (`hwsim`).
 """
 
 from __future__ import annotations

@@ -77,6 +77,7 @@ class MotionConfig:
     still_s: float = 0.3
     still_m: float = 0.002
     still_rad: float = 0.005
+    still_phases: tuple[str, ...] = ("observe", "scan", "descend")  # "scan": every scan pose
     move_timeout_s: float = 10.0  # one pose not reached within this: done, not ok
     # The grasp.
     open_width: float | None = None  # approach with the gripper this wide (None: the arm's widest)
@@ -246,7 +247,8 @@ class MotionSystem(LeafSystem):
         if _apart(X_meas, s.target, cfg.position_tolerance, cfg.angle_tolerance):
             return replace(s, reached_since=None), False
         since = t if s.reached_since is None else s.reached_since
-        still = not _needs_still(s.phase) or t - s.still_since + 1e-9 >= cfg.still_s
+        needs_still = s.phase.split(" ")[0] in cfg.still_phases
+        still = not needs_still or t - s.still_since + 1e-9 >= cfg.still_s
         return replace(s, reached_since=since), still and t - since + 1e-9 >= cfg.settle_s
 
     def _advance(self, s: MotionState, X_meas: RigidTransform, width: float, rate: float, t: float) -> MotionState:
@@ -296,11 +298,6 @@ class MotionSystem(LeafSystem):
 def _apart(X: RigidTransform, Y: RigidTransform, metres: float, radians: float) -> bool:
     angle = X.rotation().multiply(Y.rotation().inverse()).ToAngleAxis().angle()
     return float(np.linalg.norm(X.translation() - Y.translation())) > metres or angle > radians
-
-
-def _needs_still(phase: str) -> bool:
-    """The views (a frame is taken there) and the grasp pose (the fingers close there)."""
-    return phase == "observe" or phase.startswith("scan") or phase == "descend"
 
 
 def motion_system_for(scenario: Scenario, config: MotionConfig | None = None,

@@ -3,8 +3,9 @@ simulated person teaches objects, tidies the table and asks for objects by voice
 
 The robot's side is the diagram (built once, never rebuilt); the person acts on the world between
 simulation steps (simulated/person.py) and speaks into the diagram's Inbox. The world is the
-session's table (imitation/tables.py): the diagram's own simulated station, or hwsim in another
-process beside the diagram on the hardware station (picks only, in real time). Each request ends in
+session's table (imitation/tables.py): the diagram's own simulated station, hwsim in another
+process beside the diagram on the hardware station (picks only, in real time), or a real lab
+(no person simulated, no truth read: the console's, imitation/console.py). Each request ends in
 a RequestRow: what was asked and heard, the supervisor's outcome and steps, and what really
 happened in the simulated world (which object was lifted; the grip error against the
 demonstrated grasp moved by the object's true pose; the wall-clock times).
@@ -73,7 +74,7 @@ class ImitationSession:
     """Runs requests on one built imitation diagram at its table (default: the diagram's own
     simulated station, with the person's hand; imitation/tables.py)."""
 
-    def __init__(self, built: ImitationDiagram, scenario: Scenario, person: SimulatedPerson,
+    def __init__(self, built: ImitationDiagram, scenario: Scenario, person: SimulatedPerson | None,
                  config: SessionConfig | None = None, watched: bool = False, on_step=None, table=None):
         self.built, self.person = built, person
         self.config = config or SessionConfig()
@@ -203,7 +204,7 @@ class ImitationSession:
         if outcome is None:
             row.result, row.message = Result.FAILED.value, f"no outcome within {self.config.request_timeout_s:.0f} s"
             return row
-        row.result, row.message = outcome.result.value, outcome.message
+        row.result, row.message = outcome.result.value, outcome.message + self._fault_note()
         if outcome.request is not None:
             row.intent, row.heard = outcome.request.intent, outcome.request.text
             row.name = row.instance = outcome.request.name
