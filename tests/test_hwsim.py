@@ -114,3 +114,23 @@ def test_an_interrupted_run_still_reports_what_ran():
     assert report.interrupted
     assert report.simulated_s == pytest.approx(0.3) and report.wall_s > 0.2
     assert 0.5 < report.realtime_factor <= 1.05
+
+
+def test_hwsim_stops_and_reports_once_the_process_it_serves_has_ended(tmp_path):
+    # a rehearsal killed before it could stop its hwsim child must not leave hwsim running
+    import json
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO
+
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(3)"])
+    (tmp_path / "s.yaml").write_text("arm: gen3\ncameras: {}\nhardware: {lcm_url: 'memq://'}\n")
+    report = tmp_path / "hwsim.json"
+    run = subprocess.run([sys.executable, "-m", "graspdiagram.cli", "hwsim", "--scenario", str(tmp_path / "s.yaml"),
+                          "--parent-pid", str(sleeper.pid), "--json", str(report)],
+                         cwd=REPO, capture_output=True, text=True, timeout=120)
+    sleeper.wait()
+    assert run.returncode == 0, run.stderr[-2000:]
+    result = json.loads(report.read_text())
+    assert result["interrupted"] and result["simulated_s"] > 0.5

@@ -37,7 +37,7 @@ def test_the_station_drives_hwsim_in_another_process(tmp_path, arm):
                         f"camera_age_limit: 1.0}}\n")
     python = sys.executable
     script = (f"{NAMESPACE_SETUP} && "
-              f"{python} -m graspdiagram.cli hwsim --scenario {scenario} --duration 40 > {tmp_path}/hwsim.log 2>&1 & "
+              f"{python} -m graspdiagram.cli hwsim --scenario {scenario} --duration 40 --parent-pid $$ > {tmp_path}/hwsim.log 2>&1 & "
               f"peer=$!; {python} tests/hardware_client.py {scenario}; status=$?; kill $peer; wait $peer; exit $status")
     env = dict(os.environ, PYTHONPATH=str(REPO))
     run = subprocess.run(["unshare", "-n", "sh", "-c", script], cwd=REPO, env=env, capture_output=True, text=True,
@@ -131,7 +131,7 @@ def test_the_imitation_console_picks_a_stored_object_from_hwsim_in_another_proce
     out = tmp_path / "console.json"
     python = sys.executable
     script = (f"{NAMESPACE_SETUP} && "
-              f"{python} -m graspdiagram.cli hwsim --scenario {tmp_path}/scenario.yaml --duration 200 > {tmp_path}/hwsim.log 2>&1 & "
+              f"{python} -m graspdiagram.cli hwsim --scenario {tmp_path}/scenario.yaml --duration 200 --parent-pid $$ > {tmp_path}/hwsim.log 2>&1 & "
               f"peer=$!; printf 'pick up the small box\\nquit\\n' | {python} -m graspdiagram.cli demo --hardware "
               f"--scenario {tmp_path}/scenario.yaml --store {store} --json {out}; status=$?; "
               f"kill $peer; wait $peer; exit $status")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from pathlib import Path
 
@@ -15,6 +16,9 @@ def register(sub, bench_sub) -> None:
     add_arm_option(hwsim)
     hwsim.add_argument("--lcm-url", default=None, help="LCM URL (default: the scenario's hardware.lcm_url)")
     hwsim.add_argument("--duration", type=float, default=None, help="simulated seconds (default: until interrupted)")
+    hwsim.add_argument("--parent-pid", type=int, default=None,
+                       help="stop (as on Ctrl-C, writing the report) once this process has ended: a rehearsal that "
+                            "starts hwsim as its child passes its own, so no hwsim outlives it")
     add_json_option(hwsim, "the real-time report")
     hwsim.set_defaults(func=run_hwsim)
 
@@ -27,6 +31,7 @@ def run_hwsim(args) -> int:
     from graspdiagram.commands.options import Output
     from graspdiagram.hwsim.pacing import BEHIND, run_paced
     from graspdiagram.hwsim.peer import HwSim
+    from graspdiagram.hwsim.process import stop_when_ended
     from graspdiagram.hwsim.world import WORLD_SET_CHANNEL, WORLD_STATE_CHANNEL
     from graspdiagram.scenario import load_scenario
 
@@ -46,6 +51,12 @@ def run_hwsim(args) -> int:
             f"world (rehearsals only) on {WORLD_STATE_CHANNEL}, {WORLD_SET_CHANNEL}")
     simulator = Simulator(peer)
     simulator.Initialize()
+    # Ctrl-C and SIGTERM stop it cleanly (the report written), also where SIGINT came in ignored
+    # (a background job of a non-interactive shell inherits SIGINT ignored)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    if args.parent_pid is not None:
+        stop_when_ended(args.parent_pid)
     report = run_paced(simulator, args.duration if args.duration is not None else float("inf"),
                        report=lambda line: print(line, file=sys.stderr), between=peer.world_server.apply)
     t = simulator.get_context().get_time()

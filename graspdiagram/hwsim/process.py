@@ -6,10 +6,12 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
+import os
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +37,39 @@ def rehearsal_scenario(scenario: Scenario) -> Scenario:
         camera_age_limit=max(hw.camera_age_limit, REHEARSAL_AGE_LIMIT)))
 
 
+def _ended(pid: int) -> bool:
+    """Whether process `pid` is gone or a zombie (ended, not yet reaped by its parent)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:  # alive, another user's
+        return False
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+    except (OSError, IndexError):  # no /proc (not Linux): alive as far as kill tells
+        return False
+
+
+def stop_when_ended(pid: int, poll_s: float = 0.5) -> threading.Thread:
+    """Interrupts this process (SIGINT: hwsim stops and writes its report) once process `pid`
+    has ended, e.g. a rehearsal killed before it could stop its hwsim child."""
+    was_parent = os.getppid() == pid
+
+    def watch():
+        while True:
+            time.sleep(poll_s)
+            if was_parent and os.getppid() != pid:  # reparented: the parent is gone (maybe a zombie)
+                break
+            if _ended(pid):
+                break
+        os.kill(os.getpid(), signal.SIGINT)
+
+    thread = threading.Thread(target=watch, name="parent-watch", daemon=True)
+    thread.start()
+    return thread
+
+
 @dataclass
 class HwsimChild:
     """A running `graspdiagram hwsim` child; `report` is its real-time report (hwsim's --json:
@@ -53,7 +88,8 @@ def hwsim_process(scenario: Scenario):
         path.write_text(yaml_dump_typed(scenario))
         with open(log_path, "w") as log:
             process = subprocess.Popen([sys.executable, "-m", "graspdiagram.cli", "hwsim", "--scenario", str(path),
-                                        "--json", str(report_path)], stdout=log, stderr=subprocess.STDOUT)
+                                        "--json", str(report_path), "--parent-pid", str(os.getpid())],
+                                       stdout=log, stderr=subprocess.STDOUT)
         child = HwsimChild(process)
         try:
             time.sleep(0.5)
