@@ -53,20 +53,24 @@ def test_the_station_drives_hwsim_in_another_process(tmp_path, arm):
         assert result["latency_ms"]["n"] > 50 and result["latency_ms"]["median"] < 50, result
 
 
+def _bench_in_a_namespace(tmp_path, bench_args: str) -> dict:
+    """`graspdiagram bench ARGS --json P` inside a network namespace with loopback multicast; its JSON."""
+    out = tmp_path / "bench.json"
+    script = f"{NAMESPACE_SETUP} && {sys.executable} -m graspdiagram.cli bench {bench_args} --json {out}"
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    run = subprocess.run(["unshare", "-n", "sh", "-c", script], cwd=REPO, env=env, capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    return json.loads(out.read_text())
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(_namespace_reason() is not None, reason=str(_namespace_reason()))
 def test_a_single_demo_bench_runs_against_hwsim_in_another_process(tmp_path):
     # bench single-demo --hwsim-process: hwsim is started as a child process; the object is put
     # down and judged over hwsim's world channel, the arm driven over LCM only
-    out = tmp_path / "bench.json"
-    python = sys.executable
-    script = (f"{NAMESPACE_SETUP} && {python} -m graspdiagram.cli bench single-demo --arm panda --set dev "
-              f"--trials 1 --objects mug --iterations 100 --hwsim-process --json {out}")
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    run = subprocess.run(["unshare", "-n", "sh", "-c", script], cwd=REPO, env=env, capture_output=True, text=True,
-                         timeout=600)
-    assert run.returncode == 0, run.stderr[-3000:]
-    result = json.loads(out.read_text())
+    result = _bench_in_a_namespace(tmp_path, "single-demo --arm panda --set dev --trials 1 --objects mug "
+                                             "--iterations 100 --hwsim-process")
     assert result["station"] == "hardware station against hwsim in another process over LCM"
     (row,) = result["rows"]
     assert row["lift_height"] is not None  # judged on the world's true poses, from the other process
@@ -79,15 +83,8 @@ def test_an_imitation_pick_runs_against_hwsim_in_another_process(tmp_path):
     # bench imitation --hwsim-process: the object is taught in simulation (hwsim has no person's
     # hand), then picked by the imitation diagram on the hardware station: its frames, status
     # and commands over LCM only; the layout put down and the pick judged over the world channel
-    out = tmp_path / "bench.json"
-    python = sys.executable
-    script = (f"{NAMESPACE_SETUP} && {python} -m graspdiagram.cli bench imitation --arm gen3 --set dev --seed 20 "
-              f"--objects 1 --unlearned 1 --clutter 2 --trials 1 --voice text --hwsim-process --json {out}")
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    run = subprocess.run(["unshare", "-n", "sh", "-c", script], cwd=REPO, env=env, capture_output=True, text=True,
-                         timeout=600)
-    assert run.returncode == 0, run.stderr[-3000:]
-    result = json.loads(out.read_text())
+    result = _bench_in_a_namespace(tmp_path, "imitation --arm gen3 --set dev --seed 20 --objects 1 --unlearned 1 "
+                                             "--clutter 2 --trials 1 --voice text --hwsim-process")
     assert result["station"].startswith("hardware station against hwsim in another process")
     learn, pick = result["rows"]
     assert learn["intent"] == "learn" and learn["success"], learn

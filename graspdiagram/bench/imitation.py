@@ -147,7 +147,7 @@ def run_imitation_bench(base: Scenario, chosen: Chosen, learned: int, models: Mo
         with hwsim_process(rehearsed) as child:
             picks = hwsim_process_session(rehearsed, timed, imitation, person, config.session)
             picks.demonstrated = dict(session.demonstrated)
-            picks.start(timeout_s=60.0)  # hwsim's first frames (its renderer starting) take a while
+            picks.start()
             trials.run(picks, rows, diverged)
         hwsim = child.report
     else:

@@ -240,7 +240,7 @@ def run_imitation_console(args: argparse.Namespace) -> int:
                                     hardware=True)
     session = ImitationSession(built, scenario, None, table=LabTable())
     out.say(f"hardware station on {scenario.hardware.lcm_url or 'the default LCM bus'}: waiting for the arm ...")
-    session.start(timeout_s=60.0)
+    session.start()
     known = ", ".join(models.store.object_names()) or "none yet"
     out.say(f"ready (known objects: {known}). " + ("Press Enter, then speak" if voice is ConsoleVoice.MIC
                                                   else "Type a request") + ", e.g. 'learn the mug' or "

@@ -99,10 +99,10 @@ class ImitationSession:
         fault = self._resets.fault
         return f" (station fault: {fault})" if fault else ""
 
-    def start(self, timeout_s: float = 10.0) -> None:
+    def start(self) -> None:
         """Until the robot's streams flow with no fault and the table reports its objects
-        (FaultReset), or gives up after `timeout_s` simulated s."""
-        self._resets.until_clear(lambda: self._advance(self.config.step_s), lambda: self.time, timeout_s,
+        (FaultReset), or gives up after the table's startup_s."""
+        self._resets.until_clear(lambda: self._advance(self.config.step_s), lambda: self.time, self.table.startup_s,
                                  not_before=self.config.step_s,
                                  ready=self.table.ready, not_ready=GraspDiagramError(
                                      "the table reports no object poses",

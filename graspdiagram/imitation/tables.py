@@ -28,6 +28,7 @@ class SimulatedTable:
 
     paced = False  # simulated as fast as it goes
     frames_s = 0.0  # the wrist camera renders what it is asked for: a moved object is seen at once
+    startup_s = 10.0  # simulated s for the streams to start (nothing to wait for here)
 
     def __init__(self, station, person: SimulatedPerson):
         self.station, self.person = station, person
@@ -69,6 +70,7 @@ class HwsimProcessTable:
     # After hwsim reports the objects moved, the frames showing them take a camera period, the
     # render and the bus to arrive (single_demo/runner.py's HwsimProcessWorld measured 2 s).
     frames_s = 2.0
+    startup_s = 60.0  # hwsim starting beside (its renderer's first frames) on loaded cores
     tolerance_m = 0.01  # an object put down is where asked once it has settled ...
     stacked_tolerance_m = 0.04  # ... one laid on another settles farther
 
@@ -113,6 +115,7 @@ class LabTable:
 
     paced = True
     frames_s = 0.0
+    startup_s = 60.0  # the arm's drivers and cameras starting
 
     @property
     def objects(self) -> list[str]:

@@ -59,6 +59,7 @@ class SimulatedWorld:
     station: Diagram
     paced = False  # simulated as fast as it goes (everything in it is simulated)
     frames_s = 0.0  # the camera sees a moved object at once
+    startup_s = 10.0  # simulated s for the streams to start and the world to be ready
 
     def ready(self) -> bool:
         return True
@@ -90,6 +91,7 @@ class HwsimProcessWorld:
     # render and the bus to arrive; an attempt on an older frame servos to where it was. 0.5 s
     # was too little for the first attempt after training on 2 loaded cores (seen in the demo).
     frames_s = 2.0
+    startup_s = 60.0  # hwsim starting beside (its renderer's first frames) on loaded cores
 
     def ready(self) -> bool:
         return self.instance in self.remote.poses
@@ -142,10 +144,10 @@ class SingleDemoRunner:
     def fault(self) -> str:
         return self._resets.fault
 
-    def start(self, timeout_s: float = 10.0) -> None:
+    def start(self) -> None:
         """Until the robot's streams flow with no fault and the world is ready (FaultReset), or
-        gives up after `timeout_s` simulated s."""
-        self._resets.until_clear(self._advance, lambda: self.time, timeout_s, ready=self.world.ready,
+        gives up after the world's startup_s."""
+        self._resets.until_clear(self._advance, lambda: self.time, self.world.startup_s, ready=self.world.ready,
                                  not_before=self.config.step_s,
                                  not_ready=GraspDiagramError(
                                      "the world reports no object poses",
