@@ -1,5 +1,7 @@
 """graspdiagram hwsim started as a child process for a rehearsal in two processes (the robot's
-diagram here, the simulated arm there, only LCM between them, as with a real arm)."""
+diagram here, the simulated arm there, only LCM between them, as with a real arm): the
+rehearsal's freshness limits, the child (which stops by itself once the rehearsal has ended, so
+none outlives a killed one) and its real-time report."""
 
 from __future__ import annotations
 
