@@ -28,6 +28,12 @@ from graspdiagram.station import ports
 WORLD_STATE_CHANNEL = "HWSIM_WORLD_STATE"
 WORLD_SET_CHANNEL = "HWSIM_WORLD_SET"
 WORLD_STATE_PERIOD_S = 0.05
+# A rehearsal's world over this channel: after hwsim reports objects moved, the frames showing
+# them take a camera period, the render and the bus to arrive (0.5 s was too little for the
+# first single-demo attempt after training on 2 loaded cores, seen in the demo) ...
+FRAMES_AFTER_MOVE_S = 2.0
+# ... and hwsim starting beside the diagram (its renderer's first frames) takes a while.
+HWSIM_STARTUP_S = 60.0
 
 
 def encode_poses(poses: dict[str, RigidTransform], utime: int = 0) -> lcmt_viewer_draw:

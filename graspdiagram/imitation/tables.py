@@ -14,11 +14,10 @@ poses; the robot's diagram never sees them.
 
 from __future__ import annotations
 
-import numpy as np
 from pydrake.math import RigidTransform
 
 from graspdiagram.errors import GraspDiagramError
-from graspdiagram.hwsim.world import RemoteWorld
+from graspdiagram.hwsim.world import FRAMES_AFTER_MOVE_S, HWSIM_STARTUP_S, RemoteWorld
 from graspdiagram.simulated.person import Layout, SimulatedPerson
 from graspdiagram.values import CameraIntrinsics
 
@@ -67,10 +66,8 @@ class HwsimProcessTable:
     whose subscriptions are handled as the diagram runs)."""
 
     paced = True  # hwsim runs against the wall clock
-    # After hwsim reports the objects moved, the frames showing them take a camera period, the
-    # render and the bus to arrive (single_demo/runner.py's HwsimProcessWorld measured 2 s).
-    frames_s = 2.0
-    startup_s = 60.0  # hwsim starting beside (its renderer's first frames) on loaded cores
+    frames_s = FRAMES_AFTER_MOVE_S
+    startup_s = HWSIM_STARTUP_S
     tolerance_m = 0.01  # an object put down is where asked once it has settled ...
     stacked_tolerance_m = 0.04  # ... one laid on another settles farther
 
@@ -91,12 +88,9 @@ class HwsimProcessTable:
         self.remote.request(layout.poses)
 
     def arrived(self, layout: Layout) -> bool:
-        for name, X_WO in layout.poses.items():
-            X = self.remote.poses.get(name)
-            limit = self.stacked_tolerance_m if name in layout.stacked else self.tolerance_m
-            if X is None or float(np.linalg.norm(X.translation() - X_WO.translation())) > limit:
-                return False
-        return True
+        return all(self.remote.arrived(name, X_WO, self.stacked_tolerance_m if name in layout.stacked
+                                       else self.tolerance_m)
+                   for name, X_WO in layout.poses.items())
 
     def check_teaching(self, instance: str) -> None:
         raise GraspDiagramError(

@@ -27,7 +27,7 @@ from tqdm import tqdm
 
 from graspdiagram.errors import GraspDiagramError
 from graspdiagram.scenario import Scenario
-from graspdiagram.hwsim.world import RemoteWorld
+from graspdiagram.hwsim.world import FRAMES_AFTER_MOVE_S, HWSIM_STARTUP_S, RemoteWorld
 from graspdiagram.single_demo.diagram import TRUE_BODY_POSES, SingleDemoDiagram, build_single_demo_diagram
 from graspdiagram.single_demo.monitor import AttemptResult
 from graspdiagram.single_demo.operator import demonstration_script
@@ -87,11 +87,8 @@ class HwsimProcessWorld:
     remote: RemoteWorld
     instance: str
     paced = True  # in real time: hwsim runs against the wall clock
-    # After hwsim reports the object moved, the frames showing it take a camera period, the
-    # render and the bus to arrive; an attempt on an older frame servos to where it was. 0.5 s
-    # was too little for the first attempt after training on 2 loaded cores (seen in the demo).
-    frames_s = 2.0
-    startup_s = 60.0  # hwsim starting beside (its renderer's first frames) on loaded cores
+    frames_s = FRAMES_AFTER_MOVE_S  # an attempt on an older frame servos to where the object was
+    startup_s = HWSIM_STARTUP_S
 
     def ready(self) -> bool:
         return self.instance in self.remote.poses
