@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from graspdiagram.bench.voice import add_noise, command_is_right, espeak_path, synthesize, SpokenCommand
+from graspdiagram.bench.voice import add_noise, command_is_right, SpokenCommand
+from graspdiagram.language.espeak import espeak_path, synthesize
 from graspdiagram.errors import ModelFileError
 from graspdiagram.language.asr import Recognizer, WhisperConfig, WhisperRecognizer, check_whisper_dir
 from graspdiagram.language.interpret import interpret_hypotheses

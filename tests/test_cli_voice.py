@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from graspdiagram.bench.voice import espeak_path
+from graspdiagram.language.espeak import espeak_path
 from graspdiagram.cli import main
 from graspdiagram.store import ObjectStore
 from graspdiagram.values import Demonstration, LearnedObject

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from graspdiagram.errors import AudioError
-from graspdiagram.imitation.console import ConsoleRequests, ConsoleVoice, run_console
-from graspdiagram.imitation.session import RequestRow
+from graspdiagram.harness.console import ConsoleRequests, ConsoleVoice, run_console
+from graspdiagram.harness.imitation_session import RequestRow
 from graspdiagram.language.audio import AudioClip
 
 

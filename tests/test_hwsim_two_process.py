@@ -103,23 +103,20 @@ def test_the_imitation_console_picks_a_stored_object_from_hwsim_in_another_proce
     # the box and a banana on its table. No truth is read: the row is what the robot reports.
     import numpy as np
 
-    from graspdiagram.bench.imitation import bench_scenario
-    from graspdiagram.commands.imitation import load_models, person_voice
-    from graspdiagram.imitation.diagram import ImitationConfig, Voice, build_imitation_diagram
-    from graspdiagram.imitation.session import ImitationSession
+    from graspdiagram.harness.imitation_setup import simulated_imitation
+    from graspdiagram.harness.scenarios import tabletop_scenario
+    from graspdiagram.imitation.diagram import ImitationConfig, Voice
+    from graspdiagram.imitation.models import load_models
     from graspdiagram.scenario import Scenario
-    from graspdiagram.simulated.hand import hand_model_path
-    from graspdiagram.simulated.person import SimulatedPerson
+    from graspdiagram.simulated.voice import VoiceMode, person_voice
     from graspdiagram.store import ObjectStore
 
     store = tmp_path / "objects.db"
-    scenario = bench_scenario(Scenario(arm="gen3"), ["small_box"])
-    built = build_imitation_diagram(scenario, load_models(ObjectStore(store), "text"), ImitationConfig(voice=Voice.TEXT),
-                                    hand_model_file=str(hand_model_path()))
-    person = SimulatedPerson(built.station, built.hand_model, scenario.placement.workspace, person_voice("text"))
-    session = ImitationSession(built, scenario, person)
-    session.arrange(person.teach_layout("small_box", np.random.default_rng(0)))
-    assert session.learn("small_box").success
+    scenario = tabletop_scenario(Scenario(arm="gen3"), ["small_box"])
+    sim = simulated_imitation(scenario, load_models(ObjectStore(store), audio=False), person_voice(VoiceMode.TEXT),
+                              ImitationConfig(voice=Voice.TEXT))
+    sim.session.arrange(sim.person.teach_layout("small_box", np.random.default_rng(0)))
+    assert sim.session.learn("small_box").success
 
     (tmp_path / "scenario.yaml").write_text(
         "arm: gen3\nobjects:\n  - {name: small_box, pose: {xyz: [0.50, 0.04, 0.0], rpy_deg: [0, 0, 30]}}\n"

@@ -5,27 +5,27 @@ the robot lifts it. Plus the refusals that cross the whole diagram."""
 import numpy as np
 import pytest
 
-from graspdiagram.imitation.diagram import ImitationConfig, Voice, build_imitation_diagram
-from graspdiagram.imitation.session import ImitationSession, SessionConfig
+from graspdiagram.harness.imitation_session import SessionConfig
+from graspdiagram.harness.imitation_setup import simulated_imitation
+from graspdiagram.harness.scenarios import tabletop_scenario
+from graspdiagram.imitation.diagram import ImitationConfig, Voice
+from graspdiagram.imitation.models import load_models
 from graspdiagram.imitation.supervisor import SupervisorConfig
 from graspdiagram.scenario import Scenario
-from graspdiagram.simulated.hand import PinchTarget, hand_model_path
-from graspdiagram.simulated.person import SimulatedPerson
+from graspdiagram.simulated.hand import PinchTarget
+from graspdiagram.language.audio import AudioClip
+from graspdiagram.simulated.voice import PersonVoice, VoiceMode, person_voice
 from graspdiagram.station import ports
 from graspdiagram.store import ObjectStore
-from graspdiagram.bench.imitation import bench_scenario
-from graspdiagram.commands.imitation import load_models, person_voice
 
 
 def _session(tmp_path, voice: str, objects=("mug", "small_box"), supervisor=SupervisorConfig(),
              session=SessionConfig()):
-    scenario = bench_scenario(Scenario(arm="gen3"), list(objects))
-    models = load_models(ObjectStore(tmp_path / "objects.db"), voice)
+    scenario = tabletop_scenario(Scenario(arm="gen3"), list(objects))
+    models = load_models(ObjectStore(tmp_path / "objects.db"), audio=voice != "text")
     config = ImitationConfig(voice=Voice.TEXT if voice == "text" else Voice.AUDIO, supervisor=supervisor)
-    built = build_imitation_diagram(scenario, models, config, hand_model_file=str(hand_model_path()))
-    voice = person_voice(voice)
-    person = SimulatedPerson(built.station, built.hand_model, scenario.placement.workspace, voice)
-    return built, person, ImitationSession(built, scenario, person, session), models.store
+    sim = simulated_imitation(scenario, models, person_voice(VoiceMode(voice)), config, session=session)
+    return sim.built, sim.person, sim.session, models.store
 
 
 @pytest.mark.slow
@@ -81,5 +81,59 @@ def test_an_object_model_without_a_card_is_pinched_where_the_camera_sees_it_and_
     row = session.learn(instance)
     assert row.success, row.message
     X_WO = built.station.object_pose(built.station.GetMyContextFromRoot(session.root), instance)
-    pinch_O = session.demonstrated[instance]  # the pinch centre in the object's frame
+    pinch_O = session.demonstrated[instance].centre_O  # the pinch centre in the object's frame
     assert np.linalg.norm(pinch_O[:2]) < 0.06 and (X_WO.multiply(pinch_O))[2] < 0.08
+
+
+class _HeardAsSaid:
+    """A recognizer that hears each clip as the words it was made from (its `source`), sure of
+    every name but 'metronome', a name in no list (the robot asks "did you say ...?")."""
+
+    def transcribe(self, clip, hotwords=()):
+        from graspdiagram.language.asr import HEARD, KNOWN, Transcript
+
+        return Transcript(text=clip.source, rescored=True,
+                          object_kind=HEARD if "metronome" in clip.source else KNOWN)
+
+
+class _SpokenAsText(PersonVoice):
+    """The person's words as a clip that carries them in `source` (speech with rises and falls)."""
+
+    def __init__(self, renames=None):
+        super().__init__(VoiceMode.TEXT)
+        self.renames = dict(renames or {})
+
+    def request(self, intent, card_name, attempt=0):
+        text = super().request(intent, card_name, attempt)
+        for name, said in self.renames.items():
+            text = text.replace(name, said)
+        rng = np.random.default_rng(len(text))
+        samples = np.concatenate([np.zeros(4000), 0.3 * rng.standard_normal(12000), np.zeros(4000)]).astype(np.float32)
+        return AudioClip(samples, 16000, source=text)
+
+
+@pytest.mark.slow
+def test_a_question_left_unanswered_does_not_make_the_next_request_said_twice(tmp_path):
+    # The robot asks "did you say 'metronome'?" twice and the person gives up; the question is
+    # still held when the next row asks for the box. That row is said once, carried out once,
+    # and the row after it acts on its own request (the rows never fall out of step).
+    scenario = tabletop_scenario(Scenario(arm="gen3"), ["small_box", "mug"])
+    models = load_models(ObjectStore(tmp_path / "objects.db"), audio=False)
+    models.recognizer = _HeardAsSaid()
+    sim = simulated_imitation(scenario, models, _SpokenAsText({"mug": "metronome"}), ImitationConfig(voice=Voice.AUDIO))
+    session, person, rng = sim.session, sim.person, np.random.default_rng(4)
+    session.arrange(person.teach_layout("small_box", rng))
+    assert session.learn("small_box").success
+    session.arrange(person.teach_layout("mug", rng))
+    unanswered = session.learn("mug")
+    assert unanswered.result == "failed" and unanswered.turns == 2 and "did you say 'metronome'" in unanswered.message
+    assert session.output("interpretation").intent == "confirm"  # the question is still held
+    rows = []
+    for _ in range(2):
+        session.arrange(person.clutter_layout(["small_box"], rng))
+        rows.append(session.pick("small_box"))
+    for row in rows:
+        assert row.harness_error == "" and row.attempts == 1 and row.turns == 0, row.as_dict()
+        assert row.success and row.acted_on == "pick small box" and row.notes == [], row.as_dict()
+    supervisor = sim.built.supervisor
+    assert supervisor.state(supervisor.GetMyContextFromRoot(session.root)).queue == ()

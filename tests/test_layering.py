@@ -27,6 +27,7 @@ LAYERS = [
     {"station", "perception"},
     {"registration", "control", "simulated", "hwsim", "drivers"},
     {"single_demo", "imitation"},
+    {"harness"},  # what drives and judges a run: worlds, sessions, runners, demos
     {"bench", "drawing"},
     {"commands", "cli"},
 ]
@@ -109,6 +110,24 @@ def test_no_import_reaches_a_higher_layer_or_a_sibling_package():
     upward, _, _ = _violations()
     bad = [f"{w}: {m} imports {t}" for w, m, t in upward]
     assert not bad, "imports against the layering (move the shared thing down a layer):\n" + "\n".join(bad)
+
+
+# What runs on the robot, and the harness that drives and judges it (the simulated person, hwsim
+# the arm's stand-in, the worlds and runners): the robot's methods never import the harness.
+ROBOT_METHODS = {"imitation", "single_demo"}
+HARNESS = {"simulated", "hwsim", "harness"}
+
+
+def test_the_robot_s_methods_import_no_harness():
+    bad = []
+    for path, module in _modules():
+        if _unit(module) not in ROBOT_METHODS:
+            continue
+        for node, _ in _imports(ast.parse(path.read_text(), str(path))):
+            for target in _targets(node, module, path.name == "__init__.py"):
+                if _unit(target) in HARNESS:
+                    bad.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno}: {module} imports {target}")
+    assert not bad, "the robot's methods import the harness (move it to graspdiagram/harness):\n" + "\n".join(bad)
 
 
 def test_package_imports_are_at_module_top():

@@ -19,7 +19,7 @@ def test_objects_set_aside_never_overlap_and_stay_out_of_the_arms_views():
     for name, X in poses.items():
         r = object_info(name).card.footprint_radius
         assert X.translation()[0] - r > 0.72  # the wrist camera's views end at x = 0.72 m
-        assert abs(X.translation()[1]) + r <= 0.9  # on bench_scenario's table
+        assert abs(X.translation()[1]) + r <= 0.9  # on harness/scenarios.py's roomy table
 
 
 def test_too_many_objects_to_set_aside_is_a_clear_error():

@@ -11,6 +11,8 @@ from graspdiagram.control.servo import Phase as ServoPhase
 from graspdiagram.control.servo import ServoStatus
 from graspdiagram.control.waypoints import Waypoint
 from graspdiagram.errors import GraspDiagramError
+from graspdiagram.harness.rehearsal import build_rehearsal
+from graspdiagram.harness.single_demo_runner import SingleDemoRunner
 from graspdiagram.inbox import Inbox
 from graspdiagram.learning.grasp_train import TrainConfig
 from graspdiagram.perception.grasp_net_system import GraspActivation, ModelSlot
@@ -18,8 +20,6 @@ from graspdiagram.scenario import ObjectPlacement, Pose, Scenario
 from graspdiagram.single_demo.diagram import build_single_demo_diagram
 from graspdiagram.single_demo.monitor import AttemptMonitor
 from graspdiagram.single_demo.pipeline import SingleDemoConfig
-from graspdiagram.single_demo.rehearsal import build_rehearsal
-from graspdiagram.single_demo.runner import SingleDemoRunner
 from graspdiagram.single_demo.supervisor import Attempt, Demonstrate, Learn, Phase, SingleDemoSupervisor
 from graspdiagram.single_demo.trainer import BackgroundTrainer
 from graspdiagram.station import ports
@@ -111,29 +111,30 @@ def test_a_demonstration_recorded_elsewhere_is_learned_the_last_net_leaves_the_s
     assert supervisor.GetOutputPort(ports.EE_COMMAND_MODE).Eval(context) == EeCommandMode.HOLD
 
 
-def _monitor_context(object_z):
-    monitor = AttemptMonitor(object_body_index=1)
+def _monitor_context(gripper_z, width=0.03):
+    monitor = AttemptMonitor()
     simulator = Simulator(monitor)
     context = simulator.get_mutable_context()
-    monitor.GetInputPort(ports.EE_POSE).FixValue(context, RigidTransform([0.5, 0.0, 0.2]))
-    monitor.GetInputPort(ports.GRIPPER_STATE).FixValue(context, [0.03, 0.0, 40.0])
+    monitor.GetInputPort(ports.EE_POSE).FixValue(context, RigidTransform([0.5, 0.0, gripper_z]))
+    monitor.GetInputPort(ports.GRIPPER_STATE).FixValue(context, [width, 0.0, 40.0])
     monitor.GetInputPort("activation").FixValue(context, GraspActivation())
-    monitor.GetInputPort(ports.BODY_POSES).FixValue(context, [RigidTransform(), RigidTransform([0.5, 0.0, object_z])])
     return monitor, simulator, context
 
 
-def test_the_monitor_judges_a_lift_held_as_success_and_a_servo_failure_as_failure():
-    monitor, simulator, context = _monitor_context(0.02)
+def test_the_monitor_says_held_after_a_lift_with_the_fingers_stopped_and_a_servo_failure_fails():
+    # the robot's own verdict: its gripper rose and held something (the object is the judge's)
+    monitor, simulator, context = _monitor_context(0.10)
     status_port = monitor.GetInputPort("status")
-    status_port.FixValue(context, ServoStatus(phase=ServoPhase.SERVO, attempt=0))
+    status_port.FixValue(context, ServoStatus(phase=ServoPhase.CLOSE, attempt=0))
     simulator.AdvanceTo(0.15)
-    monitor.GetInputPort(ports.BODY_POSES).FixValue(context, [RigidTransform(), RigidTransform([0.5, 0.0, 0.12])])
+    monitor.GetInputPort(ports.EE_POSE).FixValue(context, RigidTransform([0.5, 0.0, 0.20]))
     for phase in [ServoPhase.LIFT] * 3 + [ServoPhase.DONE] * 13:
         status_port.FixValue(context, ServoStatus(phase=phase, attempt=0))
         simulator.AdvanceTo(context.get_time() + 0.1)
     results = monitor.GetOutputPort("results").Eval(context)
     assert len(results) == 1 and results[0].outcome.success and results[0].attempt == 0
     assert results[0].outcome.lift_height == pytest.approx(0.10)
+    assert results[0].as_dict()["reason"].startswith("held:")
     # The next attempt: the servo fails; the verdict carries its reason.
     status_port.FixValue(context, ServoStatus(phase=ServoPhase.FAILED, attempt=1, reason="lost object: gone"))
     simulator.AdvanceTo(context.get_time() + 0.1)
@@ -148,7 +149,7 @@ def test_one_diagram_demonstrates_trains_in_the_background_and_grasps_twice():
     built = build_single_demo_diagram(scenario, BackgroundTrainer(config), config)
     runner = SingleDemoRunner(built, scenario)
     with pytest.raises(GraspDiagramError, match="demonstrate first"):
-        runner.attempt()
+        runner.attempt("small_box")
     demo = runner.demonstrate("small_box")
     assert demo.extra["demo_lift_m"] > 0.03  # the demonstrator's own grasp worked
     assert runner.status.phase == Phase.TRAIN and built.slot.get() is None  # no net yet, diagram running
@@ -159,7 +160,8 @@ def test_one_diagram_demonstrates_trains_in_the_background_and_grasps_twice():
     diagram_before = built.diagram
     for xyz, yaw in (([0.45, 0.06, 0.0], 70), ([0.53, -0.05, 0.0], -40)):
         result = runner.attempt("small_box", Pose(xyz, [0, 0, yaw]).to_rigid_transform())
-        assert result.outcome.success, result.as_dict()
+        assert result.success and result.outcome.reason == "lifted and held", result.as_dict()  # the judge, on truth
+        assert result.robot.outcome.success  # and the robot's own verdict agrees
         assert result.outcome.position_error < 0.02
     assert built.diagram is diagram_before and len(runner.results) == 2
     assert [r.attempt for r in runner.results] == [0, 1]
@@ -170,9 +172,10 @@ def test_the_same_diagram_on_the_hardware_station_demonstrates_through_hwsim_ove
     """A rehearsal: the single-demo diagram built with hardware=True drives hwsim over an
     in-process LCM bus; the operator's demonstration lifts the object in hwsim's world."""
     scenario = Scenario(arm="panda", objects=[ObjectPlacement("small_box", pose=Pose([0.49, 0.0, 0.0], [0, 0, 0]))])
-    built, world = build_rehearsal(scenario, "small_box")
+    rehearsal = build_rehearsal(scenario, "small_box")
+    built = rehearsal.built
     assert type(built.station).__name__ == "HardwareStation"
-    runner = SingleDemoRunner(built, scenario, world=world)
+    runner = rehearsal.runner(scenario)
     demo = runner.demonstrate("small_box", train=False)
     assert runner.fault == ""
     assert demo.extra["demo_lift_m"] > 0.03  # the commands reached hwsim's arm and gripper

@@ -10,7 +10,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from graspdiagram.bench.voice import espeak_path, synthesize
+from graspdiagram.language.espeak import espeak_path, synthesize
 from graspdiagram.language.asr import Recognizer, Transcript
 from graspdiagram.language.audio import AudioClip
 from graspdiagram.language.interpret import ConfirmConfig

@@ -257,7 +257,7 @@ def test_requests_while_busy_are_queued_in_order_and_overflow_is_refused():
     rig.say("learn", "cup")
     rig.run(0.1)
     assert rig.out("outcome").result is Result.NONE  # both queued, nothing refused
-    rig.say("pick", "hammer", match="hammer")
+    rig.say("learn", "spoon")
     rig.run(0.1)
     refused = rig.out("outcome")
     assert refused.result is Result.REFUSED and "busy with 'learn mug'" in refused.message
@@ -311,3 +311,52 @@ def test_the_ports_connect_to_the_perception_systems_in_one_diagram():
     assert sup.GetInputPort("match").Eval(sup_context).status is MatchStatus.NO_TARGET
     assert sup.GetInputPort("segments").Eval(sup_context) == []
     assert sup.GetOutputPort("state").Eval(sup_context) == "idle"
+
+
+def test_a_request_said_again_while_it_runs_or_waits_is_carried_out_once():
+    rig = Rig(config=SupervisorConfig(queue_size=3, grasp_timeout_s=30.0))
+    rig.say("learn", "mug")
+    rig.run(0.5)
+    rig.say("learn", "mug")  # said again while it waits for the grasp
+    rig.run(0.1)
+    repeat = rig.out("outcome")
+    assert repeat.result is Result.REPEATED and "carried out once" in repeat.message
+    rig.say("pick", "hammer", match="hammer")
+    rig.run(0.1)
+    rig.say("pick", "hammer", match="hammer")  # said again while it waits in the queue
+    rig.run(0.1)
+    assert rig.out("outcome").result is Result.REPEATED and "is waiting" in rig.out("outcome").message
+    assert [r.name for r in rig.sup.state(rig.ctx).queue] == ["hammer"]  # one, never two
+    rig.hands = [_hand()]
+    rig.run(4.0)
+    kinds = [c.kind for c in rig.commands]
+    assert len(rig.registered) == 1 and kinds.count(Motion.GRASP) == 1  # each done once
+    assert rig.out("state") == "idle" and rig.sup.state(rig.ctx).queue == ()
+
+
+def test_a_refused_request_said_again_is_a_new_request_done_once():
+    rig = Rig()
+    rig.say("pick", "hamer", ok=False, message="unknown object 'hamer'; known objects: hammer")
+    rig.run(0.1)
+    assert rig.out("outcome").result is Result.REFUSED
+    rig.say("pick", "hammer", match="hammer")  # the person says it again, heard right this time
+    rig.run(3.0)
+    assert rig.out("outcome").result is Result.DONE and rig.out("outcome").request.name == "hammer"
+    assert [c.kind for c in rig.commands].count(Motion.GRASP) == 1
+    assert rig.sup.state(rig.ctx).queue == ()
+
+
+def test_a_question_answered_by_saying_the_request_again_is_one_request():
+    # "did you say 'mug'?" is no request; the person answers by saying it again: one learn
+    rig = Rig(config=SupervisorConfig(grasp_timeout_s=30.0))
+    rig.seq += 1
+    rig._fix("command", Interpretation("learn the mug", "confirm", "mug", ok=False, message="did you say 'mug'?",
+                                       sequence=rig.seq, confirms="learn"))
+    rig.run(0.1)
+    assert rig.out("state") == "idle" and rig.out("outcome").result is Result.NONE
+    rig.say("learn", "mug")
+    rig.run(0.5)
+    rig.hands = [_hand()]
+    rig.run(1.0)
+    assert rig.out("outcome").message == "learned 'mug'" and len(rig.registered) == 1
+    assert rig.sup.state(rig.ctx).queue == () and rig.out("state") == "idle"

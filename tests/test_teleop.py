@@ -6,7 +6,7 @@ import pytest
 
 from graspdiagram.errors import GraspDiagramError
 from graspdiagram.scenario import ObjectPlacement, Pose, Scenario
-from graspdiagram.single_demo import teleop
+from graspdiagram.harness import teleop
 
 
 def _msgpack_map(fields: dict) -> bytes:

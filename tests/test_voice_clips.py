@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import soundfile
 
-from graspdiagram.bench.voice import espeak_path, synthesize
+from graspdiagram.language.espeak import espeak_path, synthesize
 from graspdiagram.cli import main
 from graspdiagram.errors import ModelFileError
 from graspdiagram.language.audio import AudioClip, check_speech
@@ -180,9 +180,9 @@ def test_writing_a_few_objects_keeps_the_others_and_never_mixes_two_rules(tmp_pa
 
 
 def test_the_command_says_when_espeak_is_missing_and_refuses_unknown_objects(tmp_path, monkeypatch, capsys):
-    import graspdiagram.bench.voice as bench_voice
+    import graspdiagram.language.espeak as espeak
 
-    monkeypatch.setattr(bench_voice, "espeak_path", lambda: None)
+    monkeypatch.setattr(espeak, "espeak_path", lambda: None)
     assert main(["voice", "clips", "--out", str(tmp_path / "v")]) == 2
     err = capsys.readouterr().err
     assert "espeak-ng is not installed" in err and "make system-deps" in err

@@ -2,13 +2,18 @@
 requests on cluttered layouts, all in ONE imitation diagram simulated for the whole run.
 
 Each trial the simulated person tidies the table into a seeded layout of `clutter` objects
-(the target, learned ones and unlearned ones; touching and laid on one another), then asks for
-the target by voice. A trial succeeds when the target, and no other object, is up in the gripper
-when the robot reports it holds it. Grip error: the gripper's grasp point against the person's
-demonstrated pinch point, both in the object's true frame. Timings are wall clock on this
-machine: learn (the registration's computation), locate (segmentation and CP-CVV matching over
-every view of a request) and request-to-lift (end of the spoken request to the object lifted
-and held, everything included).
+(the target, learned ones and `unlearned` distractors never taught; touching and laid on one
+another), then asks for the target by voice. Every request is judged by station/grasp_check.py
+(the judge of every bench): a pick succeeds when the target was lifted 5 cm and held 1 s and no
+other object was lifted with it or knocked off the table; a learn when the object was stored
+under the spoken name. Rows the harness failed (rows out of step, the person's hand never in
+view, a layout that diverged) are counted apart, never as the robot's.
+
+Timings per request (harness/imitation_session.py): simulated seconds from the end of the
+utterance to heard, located, grasped and lifted-and-held; the compute time of speech,
+segmentation, matching, registration and planning; their sum, the robot's latency on hardware
+(`request_to_lift_robot_seconds`); and the wall time of this simulation run as fast as it goes
+(`wall_seconds_simulation`: physics and rendering speed, not the robot's).
 
 With --hwsim-process the objects are taught as above, then the same trials run with the
 imitation diagram on the hardware station against graspdiagram hwsim in a child process, in
@@ -19,8 +24,6 @@ own real-time report goes into the JSON (`hwsim`).
 from __future__ import annotations
 
 import dataclasses
-import os
-import time
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,123 +32,103 @@ import numpy as np
 from tqdm import tqdm
 
 from graspdiagram.atomic import replacing
-from graspdiagram.bench.common import machine_info, median
+from graspdiagram.bench.common import median
 from graspdiagram.bench.sets import Chosen, imitation_sets
+from graspdiagram.errors import GraspDiagramError
+from graspdiagram.harness.imitation_session import ImitationSession, SessionConfig
+from graspdiagram.harness.imitation_setup import simulated_imitation
+from graspdiagram.harness.scenarios import instance_names, tabletop_scenario
+from graspdiagram.harness.timing import ModelTimers
+from graspdiagram.harness.world import HwsimProcessWorld
 from graspdiagram.hwsim.process import hwsim_process, rehearsal_scenario
 from graspdiagram.hwsim.world import RemoteWorld
 from graspdiagram.imitation.diagram import ImitationConfig, Models, Voice, build_imitation_diagram
-from graspdiagram.imitation.session import ImitationSession, RequestRow, SessionConfig
-from graspdiagram.imitation.tables import HwsimProcessTable
-from graspdiagram.scenario import ObjectPlacement, Pose, Scenario, TableConfig
-from graspdiagram.simulated.hand import hand_model_path
-from graspdiagram.simulated.person import PersonConfig, SimulatedPerson, aside_poses
+from graspdiagram.scenario import Scenario
+from graspdiagram.simulated.person import PersonConfig, SimulatedPerson
 from graspdiagram.simulated.voice import PersonVoice, VoiceMode
 from graspdiagram.station.hardware.bus import make_lcm
-from graspdiagram.station.objects import object_info
 
 SETS_BY_NAME = imitation_sets()
 SETS = tuple(s.set for s in SETS_BY_NAME.values())
+HWSIM_PROCESS_STATION = "hardware station against hwsim in another process over LCM (objects taught in simulation)"
 
 
 @dataclass(frozen=True)
 class ImitationBenchConfig:
     trials: int = 100
     clutter: int = 5  # objects on the table per trial (the target among them)
-    unlearned: int = 3  # objects never taught that share the table (distractors)
     voice: VoiceMode = VoiceMode.CLIPS
     imitation: ImitationConfig = field(default_factory=ImitationConfig)
     session: SessionConfig = field(default_factory=SessionConfig)
     person: PersonConfig = field(default_factory=PersonConfig)
 
 
-class TimedCalls:
-    """Wraps a model object; sums the wall time of the named methods' calls."""
+@dataclass(frozen=True)
+class BenchObjects:
+    """What the bench puts on the table: the models taught (in teaching order) and the
+    distractors never taught."""
 
-    def __init__(self, inner, methods: tuple[str, ...]):
-        self._inner, self._methods, self.seconds = inner, methods, 0.0
+    taught: tuple[str, ...]
+    unlearned: tuple[str, ...]
 
-    def __getattr__(self, name):
-        value = getattr(self._inner, name)
-        if name not in self._methods:
-            return value
-
-        def timed(*args, **kwargs):
-            start = time.perf_counter()
-            try:
-                return value(*args, **kwargs)
-            finally:
-                self.seconds += time.perf_counter() - start
-        return timed
+    @property
+    def all(self) -> list[str]:
+        return [*self.taught, *self.unlearned]
 
 
-def _instances(models: list[str]) -> list[str]:
-    return [object_info(m).name for m in models]
-
-
-# Room for the objects set aside beyond the arm's views (simulated/person.py's aside lanes).
-BENCH_TABLE = TableConfig(size=[1.6, 1.8, 0.05], center_xy=[0.45, 0.0])
-
-
-def bench_scenario(base: Scenario, models: list[str]) -> Scenario:
-    """The base scenario's arm and Drake configs with a table large enough to set the objects
-    aside on, where they start."""
-    names = _instances(models)
-    table = dataclasses.replace(base.table, size=BENCH_TABLE.size, center_xy=BENCH_TABLE.center_xy)
-    aside = aside_poses(dict(zip(names, models)))
-    placements = []
-    for model, name in zip(models, names):
-        X = aside[name]
-        rpy = np.degrees(X.rotation().ToRollPitchYaw().vector()).tolist()
-        placements.append(ObjectPlacement(model, name, Pose(X.translation().tolist(), rpy)))
-    return dataclasses.replace(base, objects=placements, table=table)
-
-
-def run_imitation_bench(base: Scenario, chosen: Chosen, learned: int, models: Models,
-                        config: ImitationBenchConfig, manifest=None, synthesize=None,
-                        progress: bool = True, plot: Path | None = None, hwsim_picks: bool = False) -> dict:
-    """Teaches the first `learned` of chosen.objects (in a seeded order), then chosen.seeds trials.
-    `models` holds the loaded models (their store empty); segmenter and cpcvv are timed here.
-    hwsim_picks: the picks run on the hardware station against graspdiagram hwsim in another
-    process (in real time; the objects are taught in simulation first, as hwsim has no person)."""
+def bench_objects(chosen: Chosen, learned: int, unlearned: int, distractors: tuple[str, ...] = ()) -> BenchObjects:
+    """The first `learned` of the set's objects in a seeded order are taught; the `unlearned`
+    distractors are the set's other objects, then `distractors` (another set's objects, or a
+    folder of the user's). Too few: refused with how to get enough."""
     rng = np.random.default_rng(chosen.seeds.start)
     objects = list(chosen.objects)
-    order = [objects[i] for i in rng.permutation(len(objects))][:learned + config.unlearned]
-    scenario = bench_scenario(base, order)
-    segmenter = TimedCalls(models.segmenter, ("segment",))
-    cpcvv = TimedCalls(models.cpcvv, ("match", "support_features"))
-    timed = dataclasses.replace(models, segmenter=segmenter, cpcvv=cpcvv)
+    order = [objects[i] for i in rng.permutation(len(objects))]
+    taught, rest = order[:learned], order[learned:]
+    pool = rest + [m for m in distractors if m not in order]
+    if len(pool) < unlearned:
+        raise GraspDiagramError(
+            f"--unlearned {unlearned} needs {unlearned} objects that are not taught; the set "
+            f"{chosen.set.name!r} has {len(objects)} and {len(taught)} are taught, "
+            f"{len(pool)} left{' with the distractors given' if distractors else ''}",
+            f"teach fewer (--objects {max(len(objects) - unlearned, 1)}), or add --distractors DIR "
+            "(a folder of models that are in no set)")
+    return BenchObjects(tuple(taught), tuple(pool[:unlearned]))
+
+
+def run_imitation_bench(base: Scenario, chosen: Chosen, objects: BenchObjects, models: Models,
+                        config: ImitationBenchConfig, voice: PersonVoice, progress: bool = True,
+                        plot: Path | None = None, hwsim_picks: bool = False) -> dict:
+    """Teaches objects.taught, then chosen.seeds trials with objects.unlearned on the table too.
+    `models` holds the loaded models (their store empty). hwsim_picks: the picks run on the
+    hardware station against graspdiagram hwsim in another process (in real time; the objects
+    are taught in simulation first, as hwsim has no person)."""
+    rng = np.random.default_rng(chosen.seeds.start)
+    scenario = tabletop_scenario(base, objects.all)
     imitation = dataclasses.replace(config.imitation,
                                     voice=Voice.TEXT if config.voice is VoiceMode.TEXT else Voice.AUDIO)
-    start_build = time.perf_counter()
-    built = build_imitation_diagram(scenario, timed, imitation, hand_model_file=str(hand_model_path()))
-    person = SimulatedPerson(built.station, built.hand_model, scenario.placement.workspace,
-                             PersonVoice(config.voice, manifest=manifest, synthesize=synthesize), config.person)
-    session = ImitationSession(built, scenario, person, config.session)
-    build_s = time.perf_counter() - start_build
-    instances = _instances(order)
-    teach = instances[:learned]
+    sim = simulated_imitation(scenario, models, voice, imitation, config.person, config.session)
+    session, person = sim.session, sim.person
+    instances = instance_names(objects.all)
+    teach = instances[:len(objects.taught)]
     rows: list[dict] = []
-    bar = tqdm(total=len(teach) + len(chosen.seeds), desc=f"imitation {base.arm}", disable=not progress)
-    known: list[str] = []
     diverged = []
+    bar = Progress(len(teach), len(chosen.seeds), f"imitation {base.arm}", progress)
+    known: list[str] = []
     for instance in teach:
         why = session.arrange(person.teach_layout(instance, rng))
         if why:
             diverged.append({"teaching": instance, "why": why})
-        before = segmenter.seconds
         row = session.learn(instance)
-        rows.append({**row.as_dict(), "seed": None, "learn_seconds": _learn_seconds(row),
-                     "segment_seconds": segmenter.seconds - before})
+        rows.append({**row.as_dict(), "seed": None})
         if row.success:
             known.append(instance)
-        bar.update()
-    wall_trials = time.perf_counter()
-    trials = Trials(chosen.seeds, known, instances, person, config.clutter, segmenter, cpcvv, bar)
+        bar.done(row.success, row.harness_error)
+    trials = Trials(chosen.seeds, known, instances, person, config.clutter, bar)
     hwsim = None
     if hwsim_picks:
         rehearsed = rehearsal_scenario(scenario)
         with hwsim_process(rehearsed) as child:
-            picks = hwsim_process_session(rehearsed, timed, imitation, person, config.session)
+            picks = hwsim_process_session(rehearsed, models, imitation, person, config.session, sim.timers)
             picks.demonstrated = dict(session.demonstrated)
             picks.start()
             trials.run(picks, rows, diverged)
@@ -153,45 +136,67 @@ def run_imitation_bench(base: Scenario, chosen: Chosen, learned: int, models: Mo
     else:
         trials.run(session, rows, diverged)
     bar.close()
-    report = summarize(rows, base.arm, chosen, learned, config)
-    report["station"] = (HWSIM_PROCESS_STATION if hwsim_picks else "simulated")
+    report = summarize(rows, base.arm, chosen, objects, config)
+    report["station"] = HWSIM_PROCESS_STATION if hwsim_picks else "simulated"
     if hwsim is not None:  # how well hwsim kept real time beside the diagram
         report["hwsim"] = {**hwsim, "windows_behind_count": len(hwsim["windows_behind"])}
     report["layouts_diverged"] = diverged
-    report.update(build_seconds=build_s, trials_wall_seconds=time.perf_counter() - wall_trials,
-                  machine=machine_info(), load_average=os.getloadavg())
     if plot is not None:
         write_plot(report, plot)
         report["plot"] = str(plot)
     return report
 
 
-HWSIM_PROCESS_STATION = "hardware station against hwsim in another process over LCM (objects taught in simulation)"
-
-
 def hwsim_process_session(scenario: Scenario, models: Models, config: ImitationConfig, person: SimulatedPerson,
-                          session: SessionConfig) -> ImitationSession:
-    """The imitation diagram on the hardware station, on the scenario's bus, at the table of a
-    graspdiagram hwsim on that bus (started with the same scenario)."""
+                          session: SessionConfig, timers: ModelTimers) -> ImitationSession:
+    """The imitation diagram on the hardware station, on the scenario's bus, in the world of a
+    graspdiagram hwsim on that bus (started with the same scenario); `models` as timed for the
+    simulated session (the same timers)."""
     lcm = make_lcm(scenario.hardware)
-    built = build_imitation_diagram(scenario, models, config, hardware=True, lcm=lcm)
-    table = HwsimProcessTable(RemoteWorld(lcm), list(person.models))
-    return ImitationSession(built, scenario, person, session, table=table)
+    timed = dataclasses.replace(models, recognizer=timers.speech or models.recognizer,
+                                segmenter=timers.segmentation, cpcvv=timers.matching)
+    built = build_imitation_diagram(scenario, timed, config, hardware=True, lcm=lcm)
+    world = HwsimProcessWorld(RemoteWorld(lcm), list(person.models))
+    return ImitationSession(built, scenario, person, session, world=world, timers=timers)
+
+
+class Progress:
+    """One bar for the bench: the learns, then the picks, with the running success."""
+
+    def __init__(self, learns: int, picks: int, desc: str, enabled: bool):
+        self.bar = tqdm(total=learns + picks, desc=desc, disable=not enabled, unit="request")
+        self.learns = learns
+        self.counts = {"learn": [0, 0], "pick": [0, 0]}  # ok, done
+        self.harness = 0
+
+    def done(self, success: bool, harness_error: str = "") -> None:
+        phase = "learn" if sum(self.counts["learn"][1:]) < self.learns else "pick"
+        self.counts[phase][0] += int(success)
+        self.counts[phase][1] += 1
+        self.harness += int(bool(harness_error))
+        ok, n = self.counts[phase]
+        self.bar.set_postfix_str(f"{phase}s {ok}/{n} ok" + (f", {self.harness} harness errors" if self.harness else ""),
+                                 refresh=False)
+        self.bar.update()
+
+    def skip(self) -> None:
+        self.bar.update()
+
+    def close(self) -> None:
+        self.bar.close()
 
 
 @dataclass
 class Trials:
     """The bench's pick trials, one per seed: a seeded target among the known objects and a
-    seeded cluttered layout of it and others; run on a session (its table)."""
+    seeded cluttered layout of it and others; run on a session (its world)."""
 
     seeds: range
     known: list[str]
     instances: list[str]
     person: SimulatedPerson
     clutter: int
-    segmenter: TimedCalls
-    cpcvv: TimedCalls
-    bar: tqdm
+    bar: Progress
 
     def run(self, session: ImitationSession, rows: list[dict], diverged: list[dict]) -> None:
         for seed in self.seeds:
@@ -210,19 +215,11 @@ class Trials:
             why = session.arrange(layout)
             if why:  # the person's tidying, not the robot, failed: no trial (counted apart)
                 diverged.append({"seed": seed, "why": why})
-                self.bar.update()
+                self.bar.skip()
                 continue
-            before = self.segmenter.seconds + self.cpcvv.seconds
             row = session.pick(target)
-            locate = self.segmenter.seconds + self.cpcvv.seconds - before
-            rows.append({**row.as_dict(), "seed": seed, "locate_seconds": locate, "on_table": on_table,
-                         "stacked": list(layout.stacked)})
-            self.bar.update()
-
-
-def _learn_seconds(row: RequestRow) -> float | None:
-    compute = [s["compute_s"] for s in row.steps if s["step"] == "register"]
-    return compute[0] if compute else None
+            rows.append({**row.as_dict(), "seed": seed, "on_table": on_table, "stacked": list(layout.stacked)})
+            self.bar.done(row.success, row.harness_error)
 
 
 def _quantile(values, q: float) -> float | None:
@@ -230,9 +227,21 @@ def _quantile(values, q: float) -> float | None:
     return float(np.quantile(values, q)) if values else None
 
 
-def summarize(rows: list[dict], arm: str, chosen: Chosen, learned: int, config: ImitationBenchConfig) -> dict:
+def _phase_medians(rows: list[dict]) -> dict:
+    names = sorted({k for r in rows for k in r["phases"]})
+    return {k: median(r["phases"].get(k) for r in rows) for k in names}
+
+
+def _compute_medians(rows: list[dict]) -> dict:
+    names = sorted({k for r in rows for k in r["compute_s"]})
+    return {k: median(r["compute_s"].get(k) for r in rows) for k in names}
+
+
+def summarize(rows: list[dict], arm: str, chosen: Chosen, objects: BenchObjects,
+              config: ImitationBenchConfig) -> dict:
     learns = [r for r in rows if r["intent"] == "learn"]
-    picks = [r for r in rows if r["intent"] == "pick"]
+    harness = [r for r in rows if r["harness_error"]]
+    picks = [r for r in rows if r["intent"] == "pick" and not r["harness_error"]]
     ok = [r for r in picks if r["success"]]
     confusions: dict[str, Counter] = defaultdict(Counter)
     per_object: dict[str, list[int]] = defaultdict(lambda: [0, 0])
@@ -240,26 +249,48 @@ def summarize(rows: list[dict], arm: str, chosen: Chosen, learned: int, config: 
         confusions[r["instance"]][r["picked"] or "none"] += 1
         per_object[r["instance"]][0] += int(r["success"])
         per_object[r["instance"]][1] += 1
-    failures = Counter(r["result"] + (": " + r["message"].split(":")[0] if not r["success"] else "")
-                       for r in picks if not r["success"])
+    failures = Counter(_failure(r) for r in picks if not r["success"])
     return {
         "bench": "imitation", "arm": arm, "set": chosen.set.as_json(),
         "voice": config.voice.value, "clutter": config.clutter,
-        "objects": list(chosen.objects), "learned_requested": learned,
+        "objects": list(chosen.objects), "taught": list(objects.taught), "unlearned": list(objects.unlearned),
+        "learned_requested": len(objects.taught),
         "learned": sum(r["success"] for r in learns),
+        "learned_wrong_name": [{"spoken": r["name"], "stored": r["stored_name"]}
+                               for r in learns if r["learned_wrong_name"]],
+        "learn_failures": dict(Counter(_failure(r) for r in learns if not r["success"] and not r["harness_error"])),
+        "harness_errors": [{"intent": r["intent"], "instance": r["instance"], "seed": r["seed"],
+                            "error": r["harness_error"]} for r in harness],
         "trials": len(picks),
         "success_rate": len(ok) / len(picks) if picks else None,
         "grip_error_cm_median": median(r["grip_error_cm"] for r in ok),
         "grip_error_cm_p90": _quantile([r["grip_error_cm"] for r in ok], 0.9),
-        "learn_seconds_median": median(r["learn_seconds"] for r in learns),
-        "locate_seconds_median": median(r["locate_seconds"] for r in picks),
-        "request_to_lift_seconds_median": median(r["wall_seconds"] for r in ok),
+        "grip_angle_deg_median": median(r["grip_angle_deg"] for r in ok),
+        "grip_angle_deg_p90": _quantile([r["grip_angle_deg"] for r in ok], 0.9),
+        # simulated seconds from the end of the utterance to each phase (medians)
+        "pick_phases_seconds_median": _phase_medians(picks),
+        "learn_phases_seconds_median": _phase_medians(learns),
+        # wall seconds of each step's computation (medians per request)
+        "pick_compute_seconds_median": _compute_medians(picks),
+        "learn_compute_seconds_median": _compute_medians(learns),
+        # the robot's latency on hardware: simulated time to lifted and held + compute
+        "request_to_lift_robot_seconds_median": median(r["request_to_lift_robot_seconds"] for r in ok),
+        "wall_seconds_simulation_median": median(r["wall_seconds_simulation"] for r in picks),
         "scans_per_request": float(np.mean([r["scans"] for r in picks])) if picks else None,
         "confusions": {k: dict(v) for k, v in confusions.items()},
         "per_object_success": {k: {"success": v[0], "trials": v[1]} for k, v in sorted(per_object.items())},
         "failures": dict(failures.most_common()),
         "rows": rows,
     }
+
+
+def _failure(row: dict) -> str:
+    """A failed row's kind: the judge's verdict where the robot said done, else its outcome."""
+    if row["intent"] == "learn" and row["learned_wrong_name"]:
+        return "learned under another name"
+    if row["result"] == "done" and row["judge"]:
+        return f"done, but the judge: {row['judge'].split(':')[0]}"
+    return row["result"] + (": " + row["message"].split(":")[0] if row["message"] else "")
 
 
 def write_plot(report: dict, path: Path) -> None:

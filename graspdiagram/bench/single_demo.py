@@ -34,8 +34,8 @@ from graspdiagram.scaleout import IN_PROCESS, Job, Pool, Resources, in_process
 from graspdiagram.scenario import ObjectPlacement, Pose, RandomPlacement, Scenario, Workspace
 from graspdiagram.single_demo.diagram import build_single_demo_diagram
 from graspdiagram.single_demo.pipeline import SingleDemoConfig
-from graspdiagram.single_demo.rehearsal import build_process_rehearsal, build_rehearsal
-from graspdiagram.single_demo.runner import SingleDemoRunner, record_demonstration
+from graspdiagram.harness.rehearsal import build_process_rehearsal, build_rehearsal
+from graspdiagram.harness.single_demo_runner import SingleDemoRunner, record_demonstration
 from graspdiagram.single_demo.trainer import BackgroundTrainer
 from graspdiagram.values import Demonstration
 
@@ -70,13 +70,12 @@ def object_trials(shared: tuple[Scenario, SingleDemoConfig, list[Demonstration],
     trainer = BackgroundTrainer(config, earlier=demos[:k], seed=seed)
     if station is BenchStation.HWSIM_PROCESS:
         with hwsim_process(rehearsal_scenario(scenario)) as child:
-            built, world = build_process_rehearsal(scenario, name, trainer, config)
-            done = _run_object(SingleDemoRunner(built, scenario, world=world), name, config, trials)
+            rehearsal = build_process_rehearsal(scenario, name, trainer, config)
+            done = _run_object(rehearsal.runner(scenario), name, config, trials)
         return {**done, "hwsim": child.report}  # how well hwsim kept real time beside the diagram
     if station is BenchStation.REHEARSAL:
-        built, world = build_rehearsal(scenario, name, trainer, config)
-        return _run_object(SingleDemoRunner(built, scenario, world=world), name, config, trials)
-    runner = SingleDemoRunner(build_single_demo_diagram(scenario, trainer, config, instance=name), scenario)
+        return _run_object(build_rehearsal(scenario, name, trainer, config).runner(scenario), name, config, trials)
+    runner = SingleDemoRunner(build_single_demo_diagram(scenario, trainer, config), scenario)
     return _run_object(runner, name, config, trials)
 
 

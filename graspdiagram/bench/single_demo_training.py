@@ -28,7 +28,7 @@ from graspdiagram.learning.grasp_train import TrainConfig, train_grasp_net
 from graspdiagram.learning.reptile import ReptileConfig, reptile_init
 from graspdiagram.scenario import ObjectPlacement, Scenario
 from graspdiagram.single_demo.pipeline import SingleDemoConfig
-from graspdiagram.single_demo.runner import record_demonstration
+from graspdiagram.harness.single_demo_runner import record_demonstration
 
 CONFIGS = ("single", "multi", "reptile")
 GRASP_SETS = grasp_sets("single-demo-training")

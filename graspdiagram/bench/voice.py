@@ -20,22 +20,20 @@ tests/test_voice_sets.py keeps them out of the code's lists).
 from __future__ import annotations
 
 import itertools
-import shutil
-import subprocess
-import tempfile
 import time
 from dataclasses import asdict, dataclass, field, replace
-from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 from graspdiagram.bench.sets import BenchSet
-from graspdiagram.errors import AudioError, GraspDiagramError
+from graspdiagram.errors import GraspDiagramError
 from graspdiagram.language import rescore
-from graspdiagram.language.audio import TARGET_RATE, AudioClip, frame_energies_db, load_audio
+from graspdiagram.language.audio import TARGET_RATE, AudioClip, frame_energies_db
 from graspdiagram.language.intent import parse_answer
 from graspdiagram.language.interpret import CONFIRM, ConfirmConfig, interpret_answer, interpret_transcript
+from graspdiagram.language.espeak import synthesize
+from graspdiagram.language.names import same_name
 from graspdiagram.language.object_vocabulary import is_listed
 from graspdiagram.language.semantic import default_encoder
 
@@ -206,26 +204,6 @@ def bench_set(config: VoiceBenchConfig) -> BenchSet:
 # ---- synthesis --------------------------------------------------------------------------------
 
 
-def espeak_path() -> str | None:
-    return shutil.which("espeak-ng")
-
-
-def synthesize(text: str, voice: str = "en-us", wpm: int = 175, *, pitch: int = 50) -> AudioClip:
-    """Speech for `text` from espeak-ng, as a 16 kHz clip."""
-    exe = espeak_path()
-    if exe is None:
-        raise AudioError("espeak-ng is not installed (needed to synthesise spoken commands)",
-                         "apt-get install espeak-ng (make system-deps)")
-    with tempfile.TemporaryDirectory() as tmp:
-        wav = Path(tmp) / "speech.wav"
-        result = subprocess.run([exe, "-v", voice, "-s", str(wpm), "-p", str(pitch), "-w", str(wav), text],
-                                capture_output=True, text=True)
-        if result.returncode != 0 or not wav.is_file():
-            raise AudioError(f"espeak-ng failed for voice {voice!r}: {result.stderr.strip()}",
-                             "list the voices with `espeak-ng --voices=en`")
-        return load_audio(wav, check=None)
-
-
 def add_noise(clip: AudioClip, snr_db: float, rng: np.random.Generator) -> AudioClip:
     """White noise at `snr_db` relative to the speech (the frames within 30 dB of the loudest)."""
     x = clip.samples.astype(np.float64)
@@ -266,18 +244,13 @@ def make_commands(config: VoiceBenchConfig) -> list[SpokenCommand]:
     return commands
 
 
-def _same_name(a: str, b: str) -> bool:
-    squash = lambda s: "".join(ch for ch in s.lower() if ch.isalnum())  # noqa: E731
-    return squash(a) == squash(b)
-
-
 def command_is_right(command: SpokenCommand, result) -> bool:
     """Intent right, and the object: the stored name for a pick, the spoken name for a learn."""
     if result.intent != command.intent:
         return False
     if command.intent == "pick":
         return result.ok and result.match == command.object
-    return _same_name(result.object, command.object)
+    return same_name(result.object, command.object)
 
 
 # ---- the benchmark ----------------------------------------------------------------------------
@@ -448,5 +421,5 @@ def format_table(report: dict) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["SETS", "VoiceBenchConfig", "SpokenCommand", "set_config", "bench_set", "synthesize", "add_noise", "make_commands",
-           "run_voice_bench", "format_table", "command_is_right", "outcome", "espeak_path", "TARGET_RATE"]
+__all__ = ["SETS", "VoiceBenchConfig", "SpokenCommand", "set_config", "bench_set", "add_noise", "make_commands",
+           "run_voice_bench", "format_table", "command_is_right", "outcome", "TARGET_RATE"]

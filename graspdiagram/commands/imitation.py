@@ -1,5 +1,5 @@
-"""`graspdiagram bench imitation`, and the loading of the imitation method's models that the
-imitation demo shares with it."""
+"""`graspdiagram bench imitation`, `graspdiagram demo` (imitation, in simulation) and
+`graspdiagram demo --hardware` (imitation on the arm, requests from the console)."""
 
 from __future__ import annotations
 
@@ -33,7 +33,14 @@ def register(sub, bench_sub) -> None:
     bench.add_argument("--trials", type=int, default=100, help="spoken pick requests")
     bench.add_argument("--seed", type=int, default=0, help="first seed, counted from the set's first")
     bench.add_argument("--clutter", type=int, default=5, help="objects on the table per trial")
-    bench.add_argument("--unlearned", type=int, default=3, help="objects never taught that share the table")
+    bench.add_argument("--unlearned", type=int, default=0,
+                       help="distractors never taught that share the table: the set's objects not taught, then "
+                            "--distractors (an eval run may take dev's objects); too few is refused")
+    bench.add_argument("--distractors", type=Path, help="a folder of .sdf/.urdf objects to draw the --unlearned "
+                                                        "distractors from (external: in no set)")
+    bench.add_argument("--hand-noise-px", type=float, default=0.0,
+                       help="standard deviation (pixels) of the noise on the simulated hand tracker's key points "
+                            "(0: the hand model's true points; MediaPipe on a real hand is noisier)")
     bench.add_argument("--voice", choices=VOICES, default="clips",
                        help="clips: the shipped espeak-ng WAVs (espeak-ng synthesises objects without "
                             "clips); espeak: synthesise every request; text: no speech recognition")
@@ -52,79 +59,66 @@ def register(sub, bench_sub) -> None:
     bench.set_defaults(func=run_bench_imitation)
 
 
-def load_models(store, voice: str, whisper_dir: str | None = None):
-    """Every model the imitation diagram wraps, loaded once (and warmed up, so the first request
-    is not charged for loading them)."""
-    import numpy as np
-
-    from graspdiagram.imitation.diagram import Models
-    from graspdiagram.language.rescore import make_recognizer
-    from graspdiagram.language.semantic import SentenceEncoder
-    from graspdiagram.learning.cpcvv.match import CPCVVMatcher
-    from graspdiagram.perception.segmentation.tabletop import TabletopSegmenter
-
-    encoder = SentenceEncoder()
-    encoder.encode(["warm up"])
-    cpcvv = CPCVVMatcher.from_weights()
-    cpcvv.support_features(np.zeros((64, 64, 3), np.uint8), np.ones((64, 64), bool))
-    recognizer = make_recognizer(model_dir=whisper_dir) if voice != "text" else None
-    return Models(store, encoder, TabletopSegmenter(), cpcvv, recognizer=recognizer)
-
-
-def person_voice(voice: str):
-    """The simulated person's voice for --voice."""
-    from graspdiagram.bench.voice import espeak_path, synthesize
-    from graspdiagram.language.voice_clips import load_manifest
-    from graspdiagram.simulated.voice import PersonVoice, VoiceMode
-
-    mode = VoiceMode(voice)
-    if mode is VoiceMode.ESPEAK and espeak_path() is None:
-        raise GraspDiagramError("--voice espeak needs espeak-ng", "install it (make system-deps) or use --voice clips")
-    manifest = load_manifest() if mode is not VoiceMode.TEXT else None
-    return PersonVoice(mode, manifest=manifest, synthesize=synthesize if espeak_path() else None)
-
-
-def _chosen(args):
+def _user_models(folder: Path) -> list[str]:
     from graspdiagram.data.model_files import DESCRIBED_SUFFIXES, discover_models
     from graspdiagram.simulated.scenes import renderable_random_urdf
 
-    user = None
-    if args.models is not None:
-        user = [str(m.path) for m in discover_models(args.models) if m.path.suffix.lower() in DESCRIBED_SUFFIXES]
-        # the renderer refuses OBJ meshes without normals (pybullet's random_urdfs have none)
-        user = [renderable_random_urdf(p) if p.endswith(".urdf") else p for p in user]
+    found = [str(m.path) for m in discover_models(folder) if m.path.suffix.lower() in DESCRIBED_SUFFIXES]
+    # the renderer refuses OBJ meshes without normals (pybullet's random_urdfs have none)
+    return [renderable_random_urdf(p) if p.endswith(".urdf") else p for p in found]
+
+
+def _chosen(args):
+    user = _user_models(args.models) if args.models is not None else None
     return choose_set(imitation_sets(), args.set, args.seed, args.trials, user_objects=user)
+
+
+def _distractors(args) -> tuple[str, ...]:
+    """Where --unlearned draws from beyond the set's untaught objects: --distractors, or for the
+    evaluation set the development set's objects (never the other way: a development run must
+    not see evaluation objects)."""
+    if args.distractors is not None:
+        return tuple(_user_models(args.distractors))
+    if args.set == "eval" and args.models is None:
+        return imitation_sets()["dev"].objects
+    return ()
 
 
 def run_bench_imitation(args: argparse.Namespace) -> int:
     import tempfile
 
-    from graspdiagram.bench.imitation import ImitationBenchConfig, run_imitation_bench
+    from graspdiagram.bench.imitation import ImitationBenchConfig, bench_objects, run_imitation_bench
+    from graspdiagram.bench.provenance import RunRecord
     from graspdiagram.imitation.diagram import ImitationConfig
+    from graspdiagram.imitation.models import load_models
+    from graspdiagram.perception.hands.sim_tracker import SimTrackerConfig
     from graspdiagram.scenario import scenario_from
-    from graspdiagram.simulated.voice import VoiceMode
+    from graspdiagram.simulated.voice import VoiceMode, person_voice
     from graspdiagram.store import ObjectStore
 
+    record = RunRecord()
     check_range("objects", args.objects, 1)
     check_range("trials", args.trials, 1)
     check_range("clutter", args.clutter, 1)
+    check_range("unlearned", args.unlearned, 0)
+    check_range("hand-noise-px", args.hand_noise_px, 0)
     chosen = _chosen(args)
-    learned = min(args.objects, len(chosen.objects))
+    objects = bench_objects(chosen, min(args.objects, len(chosen.objects)), args.unlearned, _distractors(args))
     base = scenario_from(args.scenario, args.arm)
     out = Output(args.json)
     out.say(chosen.set.announce())
-    voice = person_voice(args.voice)
-    config = ImitationBenchConfig(trials=args.trials, clutter=args.clutter, unlearned=args.unlearned,
-                                  voice=VoiceMode(args.voice),
-                                  imitation=ImitationConfig(supervisor=supervisor_config(args)))
+    voice = person_voice(VoiceMode(args.voice))
+    config = ImitationBenchConfig(trials=args.trials, clutter=args.clutter, voice=VoiceMode(args.voice),
+                                  imitation=ImitationConfig(supervisor=supervisor_config(args),
+                                                            tracker=SimTrackerConfig(pixel_noise=args.hand_noise_px)))
     plot = args.plot or (Path(args.json).with_suffix(".png") if args.json not in (None, "-") else None)
     with tempfile.TemporaryDirectory(prefix="graspdiagram-imitation-") as tmp:
         store = ObjectStore(Path(tmp) / "objects.db")
-        models = load_models(store, args.voice)
-        report = run_imitation_bench(base, chosen, learned, models, config, manifest=voice.manifest,
-                                     synthesize=voice.synthesize, progress=sys.stderr.isatty(), plot=plot,
-                                     hwsim_picks=args.hwsim_process)
-    report.update(size_cue=args.size_cue, grasp_clearance=args.grasp_clearance)
+        models = load_models(store, audio=args.voice != "text")
+        report = run_imitation_bench(base, chosen, objects, models, config, voice, progress=sys.stderr.isatty(),
+                                     plot=plot, hwsim_picks=args.hwsim_process)
+    report["run"] = record.finish({"bench": config, "objects": objects, "hwsim_process": args.hwsim_process,
+                                   "seed": args.seed}, base, args.scenario)
     out.say(format_summary(report))
     out.write(report)
     return 0
@@ -143,16 +137,24 @@ def format_summary(report: dict) -> str:
     def f(v, fmt):
         return "-" if v is None else format(v, fmt)
 
+    phases, compute = report["pick_phases_seconds_median"], report["pick_compute_seconds_median"]
     lines = [
-        f"imitation on {report['arm']}: {report['learned']}/{report['learned_requested']} objects learned, "
-        f"{f(report['success_rate'], '.1%')} of {report['trials']} spoken picks",
-        f"  grip error median {f(report['grip_error_cm_median'], '.2f')} cm, p90 {f(report['grip_error_cm_p90'], '.2f')} cm",
-        f"  learn {f(report['learn_seconds_median'], '.2f')} s, locate {f(report['locate_seconds_median'], '.2f')} s, "
-        f"request to lift {f(report['request_to_lift_seconds_median'], '.1f')} s (medians, wall clock)",
+        f"imitation on {report['arm']}: {report['learned']}/{report['learned_requested']} objects learned "
+        f"({len(report['learned_wrong_name'])} under another name), {f(report['success_rate'], '.1%')} of "
+        f"{report['trials']} spoken picks ({len(report['harness_errors'])} rows the harness failed, not counted)",
+        f"  grip error median {f(report['grip_error_cm_median'], '.2f')} cm / {f(report['grip_angle_deg_median'], '.0f')} deg,"
+        f" p90 {f(report['grip_error_cm_p90'], '.2f')} cm / {f(report['grip_angle_deg_p90'], '.0f')} deg",
+        "  simulated s from the end of the utterance (medians): "
+        + ", ".join(f"{k} {f(v, '.2f')}" for k, v in phases.items()),
+        "  compute s per pick (medians): " + ", ".join(f"{k} {f(v, '.2f')}" for k, v in compute.items()),
+        f"  request to lifted and held on a robot (simulated + compute) {f(report['request_to_lift_robot_seconds_median'], '.1f')} s;"
+        f" this simulation's wall time {f(report['wall_seconds_simulation_median'], '.1f')} s per pick",
         f"  scans per request {f(report['scans_per_request'], '.2f')}",
     ]
     for why, n in report["failures"].items():
         lines.append(f"  {n} x {why}")
+    for h in report["harness_errors"]:
+        lines.append(f"  harness: {h['intent']} {h['instance']}: {h['error']}")
     return "\n".join(lines)
 
 
@@ -161,14 +163,13 @@ def run_imitation_demo(args: argparse.Namespace) -> int:
     unless --headless; a fresh object store unless --store names one."""
     import tempfile
 
-    from graspdiagram.bench.imitation import bench_scenario
-    from graspdiagram.imitation.demo import DemoScript, results_table, run_demo_script
-    from graspdiagram.imitation.diagram import ImitationConfig, Voice, build_imitation_diagram
-    from graspdiagram.imitation.session import ImitationSession
+    from graspdiagram.harness.imitation_demo import DemoScript, results_table, run_demo_script
+    from graspdiagram.harness.imitation_setup import simulated_imitation
+    from graspdiagram.harness.scenarios import tabletop_scenario
+    from graspdiagram.imitation.diagram import ImitationConfig, Voice
+    from graspdiagram.imitation.models import load_models
     from graspdiagram.scenario import scenario_from
-    from graspdiagram.simulated.hand import hand_model_path
-    from graspdiagram.simulated.person import SimulatedPerson
-    from graspdiagram.simulated.voice import check_recording
+    from graspdiagram.simulated.voice import VoiceMode, check_recording, person_voice
     from graspdiagram.store import ObjectStore
 
     voice_name = args.voice or "clips"
@@ -178,7 +179,7 @@ def run_imitation_demo(args: argparse.Namespace) -> int:
     recordings = tuple(str(check_recording(p)) for p in args.say)
     script = DemoScript(seed=args.seed, recordings=recordings)
     base = scenario_from(args.scenario, args.arm or (None if args.scenario else "gen3"))
-    scenario = bench_scenario(base, list(script.objects))
+    scenario = tabletop_scenario(base, list(script.objects))
     out = Output(args.json)
     meshcat = None
     if not args.headless:
@@ -189,14 +190,10 @@ def run_imitation_demo(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="graspdiagram-demo-") as tmp:
         store = ObjectStore(args.store or Path(tmp) / "objects.db")
         out.say(f"loading the models (voice: {voice_name}) ...")
-        models = load_models(store, voice_name)
-        voice = person_voice(voice_name)
+        models = load_models(store, audio=voice_name != "text")
         config = ImitationConfig(voice=Voice.TEXT if voice_name == "text" else Voice.AUDIO)
-        built = build_imitation_diagram(scenario, models, config, meshcat=meshcat,
-                                        hand_model_file=str(hand_model_path()))
-        person = SimulatedPerson(built.station, built.hand_model, scenario.placement.workspace, voice)
-        session = ImitationSession(built, scenario, person, watched=meshcat is not None)
-        rows = run_demo_script(session, person, script, out.say)
+        sim = simulated_imitation(scenario, models, person_voice(VoiceMode(voice_name)), config, meshcat=meshcat)
+        rows = run_demo_script(sim.session, sim.person, script, out.say)
     out.say(results_table(rows))
     picks = [r for r in rows if r.intent == "pick"]
     out.write({"method": "imitation", "arm": scenario.arm, "voice": voice_name,
@@ -210,11 +207,13 @@ def run_imitation_console(args: argparse.Namespace) -> int:
     requests from the console (typed, or the microphone), the object store on disk."""
     from functools import partial
 
-    from graspdiagram.imitation.console import ConsoleRequests, ConsoleVoice, run_console
-    from graspdiagram.imitation.demo import results_table
+    from graspdiagram.harness.console import ConsoleRequests, ConsoleVoice, run_console
+    from graspdiagram.harness.imitation_demo import results_table
+    from graspdiagram.harness.imitation_session import ImitationSession
+    from graspdiagram.harness.timing import timed_models
+    from graspdiagram.harness.world import LabWorld
     from graspdiagram.imitation.diagram import ImitationConfig, Voice, build_imitation_diagram
-    from graspdiagram.imitation.session import ImitationSession
-    from graspdiagram.imitation.tables import LabTable
+    from graspdiagram.imitation.models import load_models
     from graspdiagram.language.audio import load_audio, record_microphone
     from graspdiagram.paths import default_store_path
     from graspdiagram.scenario import scenario_from
@@ -235,10 +234,10 @@ def run_imitation_console(args: argparse.Namespace) -> int:
     scenario = scenario_from(args.scenario, args.arm or (None if args.scenario else "gen3"))
     store_path = args.store or default_store_path()
     out.say(f"object store {store_path}; loading the models ...")
-    models = load_models(ObjectStore(store_path), "clips" if audio else "text")
+    models, timers = timed_models(load_models(ObjectStore(store_path), audio=audio))
     built = build_imitation_diagram(scenario, models, ImitationConfig(voice=Voice.AUDIO if audio else Voice.TEXT),
                                     hardware=True)
-    session = ImitationSession(built, scenario, None, table=LabTable())
+    session = ImitationSession(built, scenario, None, world=LabWorld(), timers=timers)
     out.say(f"hardware station on {scenario.hardware.lcm_url or 'the default LCM bus'}: waiting for the arm ...")
     session.start()
     known = ", ".join(models.store.object_names()) or "none yet"

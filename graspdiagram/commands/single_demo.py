@@ -94,7 +94,7 @@ def run_demo(args) -> int:
         return run_imitation_console(args) if args.hardware else run_imitation_demo(args)
     if args.arm is None and args.scenario is None:
         args.arm = "panda"
-    from graspdiagram.single_demo.session import run_single_demo_session
+    from graspdiagram.harness.single_demo_demo import run_single_demo_session
 
     out = Output(args.json)
     out.write(run_single_demo_session(args, out.say))

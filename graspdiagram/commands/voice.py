@@ -158,7 +158,8 @@ def _snr(value: str) -> float | None:
 
 
 def run_bench_voice(args: argparse.Namespace) -> int:
-    from graspdiagram.bench.voice import bench_set, espeak_path, format_table, run_voice_bench, set_config
+    from graspdiagram.bench.voice import bench_set, format_table, run_voice_bench, set_config
+    from graspdiagram.language.espeak import espeak_path
 
     if espeak_path() is None:
         raise AudioError("espeak-ng is not installed; the voice benchmark synthesises its commands with it",
@@ -188,7 +189,7 @@ def run_bench_voice(args: argparse.Namespace) -> int:
 def run_voice_clips(args: argparse.Namespace) -> int:
     import subprocess
 
-    from graspdiagram.bench.voice import espeak_path, synthesize
+    from graspdiagram.language.espeak import espeak_path, synthesize
     from graspdiagram.language.voice_clips import ClipConfig, folder_bytes, write_clips
     from graspdiagram.station.objects import object_names
 

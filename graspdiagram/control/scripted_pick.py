@@ -14,7 +14,7 @@ from graspdiagram.errors import GraspDiagramError
 from graspdiagram.scenario import Scenario
 from graspdiagram.station import ports
 from graspdiagram.station.factory import make_station
-from graspdiagram.station.grasp_check import GraspOutcome, GraspRecorder, judge_grasp
+from graspdiagram.station.grasp_check import GraspOutcome, PickSamples, judge_pick, object_heights
 from graspdiagram.station.objects import object_info
 from graspdiagram.station.placement import model_of_instance
 from graspdiagram.station.simulator import make_simulator
@@ -62,7 +62,10 @@ def run_scripted_pick(
     simulator.Initialize()
     # Let objects settle before judging heights.
     simulator.AdvanceTo(0.5)
-    recorder = GraspRecorder(z_rest=station.object_pose(station_context, target).translation()[2])
+    def heights() -> dict[str, float]:
+        return object_heights({name: station.object_pose(station_context, name) for name in station.objects})
+
+    samples = PickSamples(target, rest=heights())
     closed_at = player.segment_end("close")
     X_OG_executed = None
     start = time.perf_counter()
@@ -76,7 +79,7 @@ def run_scripted_pick(
             X_WG = station.GetOutputPort(ports.EE_POSE).Eval(station_context)
             X_OG_executed = X_WO.inverse().multiply(X_WG).GetAsMatrix4()
         if t >= closed_at:
-            recorder.sample(t, X_WO, width)
+            samples.sample(t, heights(), width)
     wall = time.perf_counter() - start
-    outcome = judge_grasp(recorder, X_OG_executed=X_OG_executed, X_OG_reference=X_OG_ref)
+    outcome = judge_pick(samples, X_OG_executed=X_OG_executed, X_OG_reference=X_OG_ref)
     return PickResult(outcome, player.end_time(), wall)

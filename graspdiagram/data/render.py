@@ -342,6 +342,7 @@ def render_models(models: list[ModelSource], models_root: Path, out_root: Path,
     t0 = time.time()
     out_root = Path(out_root)
     out_root.mkdir(parents=True, exist_ok=True)
+    clear_partial(out_root)  # half-written class folders of an interrupted run start again
     report = RenderReport()
     todo = []
     for m in models:

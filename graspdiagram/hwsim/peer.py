@@ -3,8 +3,8 @@
 JointStation (plant, gripper, cameras rendered in a worker thread) + the arm's driver side (panda or gen3) + the gripper's
 + the camera publishers + FaultInjection, on the scenario's LCM bus and channels. It publishes
 status and frames and takes commands only through LCM: no ground truth reaches the station (the
-plant's body poses are exported as `true_body_poses`, and the objects' poses go out on the world
-channel, for a rehearsal's judge alone; the world channel also moves objects: hwsim/world.py).
+objects' poses go out on the world channel, for a rehearsal's judge alone; in one process the
+judge reads `station`; the world channel also moves objects: hwsim/world.py).
 """
 
 from __future__ import annotations
@@ -28,7 +28,6 @@ from graspdiagram.station import ports
 from graspdiagram.station.hardware.bus import channels_for, make_lcm
 
 ARM_ROBOTS = {"panda": add_panda_robot, "gen3": add_gen3_robot}
-TRUE_BODY_POSES = "true_body_poses"
 ASYNC_DELAY_FRACTION = 0.8  # of a camera's frame period
 
 
@@ -69,9 +68,8 @@ class HwSim(Diagram):
         add_wsg_gripper_robot(builder, self.lcm, station, station.arm.max_width, channels.gripper_command,
                               channels.gripper_status)
         add_camera_publishers(builder, self.lcm, station, channels)
-        # The simulated world's truth, for a rehearsal's judge (never for the station): exported
-        # for one process, and on the world channel for another (hwsim/world.py)
-        builder.ExportOutput(station.GetOutputPort(ports.BODY_POSES), TRUE_BODY_POSES)
+        # The simulated world's truth, for a rehearsal's judge in another process (never for the
+        # station): on the world channel (hwsim/world.py)
         world = builder.AddNamedSystem("world_state", WorldStateSender(
             {name: int(station.object_body(name).index()) for name in station.objects}))
         builder.Connect(station.GetOutputPort(ports.BODY_POSES), world.get_input_port())

@@ -59,7 +59,7 @@ class StepTiming:
     start: float  # simulation time
     end: float
     detail: str = ""
-    compute_s: float = 0.0  # wall-clock seconds the step's own computation took (registration)
+    compute_s: float = 0.0  # wall-clock seconds the step's own computation took (registration, planning)
 
     @property
     def seconds(self) -> float:
@@ -72,6 +72,9 @@ class Result(enum.Enum):
     REFUSED = "refused"  # nothing stored, nothing moved
     FAILED = "failed"  # tried, did not work (the motion system's reason)
     NOT_FOUND = "not found"
+    # said again while the same request was being carried out or waiting: done once, this one
+    # dropped (a person repeating themselves is not asking twice)
+    REPEATED = "repeated"
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,10 @@ interpreted voice commands into registration and picking, one step at a time.
 Refusals come back as an Outcome on the output port, nothing stored and nothing moved: an
 empty or unknown name (with the known names), no hand, a registration the Registrar refuses
 (a hand touching nothing, an empty mask), a grasp out of reach or into the table. Requests
-heard while busy wait in a bounded queue; one that does not fit is refused with a message.
+heard while busy wait in a bounded queue; one that does not fit is refused with a message. A
+request said again while the same one is carried out or waiting (a person repeating
+themselves, or answering "did you say X?" with the command) is carried out once: the repeat
+gets a REPEATED outcome and never enters the queue.
 Nothing is dropped silently; one log line (logger "graspdiagram.supervisor") per step.
 
 Messages are the types of imitation/messages.py; registration goes through a Registrar
@@ -204,6 +207,11 @@ class TaskSupervisor(LeafSystem):
             known = ", ".join(sorted(self._known())) or "none yet"
             return self._refuse_now(s, cmd, t, f"unknown object {name!r}; known objects: {known}")
         request = Request(cmd.intent, name, cmd.text, cmd.sequence, t)
+        same = self._same_request(s, request)
+        if same is not None:
+            return self._finish_outcome(s, Outcome(
+                Result.REPEATED, f"'{request.intent} {request.name}' was said again while it {same}: "
+                "it is carried out once", request, number=s.outcome.number + 1), t, keep_current=True)
         busy = s.phase is not Phase.IDLE or s.queue
         if len(s.queue) >= self.config.queue_size:
             current = f"'{s.request.intent} {s.request.name}'" if s.request else "other requests"
@@ -214,6 +222,19 @@ class TaskSupervisor(LeafSystem):
         if busy:
             LOG.info("t=%.2f queued '%s %s' (%d waiting)", t, request.intent, request.name, len(s.queue) + 1)
         return replace(s, queue=s.queue + (request,))
+
+    @staticmethod
+    def _same_request(s: SupervisorState, request: Request) -> str | None:
+        """Where the same request (intent and name) already is: "is being carried out", "is
+        waiting", or None. A request whose outcome is out (releasing) is over."""
+        def same(other: Request | None) -> bool:
+            return other is not None and (other.intent, other.name) == (request.intent, request.name)
+
+        if s.phase not in (Phase.IDLE, Phase.RELEASE) and same(s.request):
+            return "is being carried out"
+        if any(same(queued) for queued in s.queue):
+            return "is waiting"
+        return None
 
     def _known(self) -> list[str]:
         return [o.name for o in self.objects.list_objects()]
@@ -339,13 +360,16 @@ class TaskSupervisor(LeafSystem):
             s = self._step_done(s, t, f"candidate {match.segment_index}, score {match.score:.2f}")
             s = replace(s, looked_at=s.looked_at + (self._where(s, context),))
             robot = np.asarray(self._robot_mask.Eval(context), bool) if self._robot_mask.HasValue(context) else None
+            start = time.perf_counter()
             plan = plan_grasp(obj, match.segment, depth, self.intrinsics, X_WC, match.rotation, cfg.transfer,
                               robot_mask=robot)
+            planning_s = time.perf_counter() - start
             s = self._go(s, Phase.TRANSFER, t)
             if not plan.ok:
+                s = self._step_done(s, t, plan.reason, compute_s=planning_s)
                 return self._end(s, t, Result.REFUSED,
-                                 f"found {req.name!r} but will not grasp it: {plan.reason}", plan=plan)
-            s = self._step_done(s, t, plan.adjustments())
+                                 f"found {req.name!r} but will not grasp it: {plan.reason}", plan=plan, step=False)
+            s = self._step_done(s, t, plan.adjustments(), compute_s=planning_s)
             return self._go(s, Phase.GRASP, t, self._command_for(s, Motion.GRASP, plan=plan))
         if s.phase is Phase.GRASP:
             done, status = self._motion_done(s, context, t)

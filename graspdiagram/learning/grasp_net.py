@@ -13,7 +13,7 @@ logistic curve stretched to [-1, 1] (2·sigmoid - 1), so one frame can ask for a
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -83,7 +83,3 @@ def angle_from_outputs(cos2: float, sin2: float) -> float:
 def image_to_tensor(rgb: np.ndarray) -> torch.Tensor:
     """(H, W, 3) uint8 -> (1, 3, H, W) float in [0, 1]."""
     return torch.from_numpy(np.ascontiguousarray(rgb[:, :, :3])).permute(2, 0, 1)[None].float() / 255.0
-
-
-def config_dict(config: GraspNetConfig) -> dict:
-    return asdict(config)

@@ -27,7 +27,6 @@ from graspdiagram.paths import model_file
 from graspdiagram.perception.hands import hand_model
 from graspdiagram.perception.hands.pinch import pinch_frame
 from graspdiagram.station.objects import object_info
-from graspdiagram.values import INDEX_TIP, THUMB_TIP
 
 HAND_MODEL = "hand/hand.sdf"
 
@@ -229,17 +228,3 @@ class PinchPoser:
 @lru_cache(maxsize=1)
 def default_poser() -> PinchPoser:
     return PinchPoser()
-
-
-def check_pinch(keypoints_W: np.ndarray, target: PinchTarget, tolerance: float = 1e-3) -> float:
-    """Largest distance (m) between the posed tips and their targets; raises past tolerance."""
-    err = max(
-        float(np.linalg.norm(keypoints_W[THUMB_TIP] - target.thumb_W)),
-        float(np.linalg.norm(keypoints_W[INDEX_TIP] - target.index_W)),
-    )
-    if err > tolerance:
-        raise PerceptionError(
-            f"the simulated hand missed its pinch target by {err * 1000:.1f} mm",
-            "choose a pinch the hand can reach (width 5-110 mm)",
-        )
-    return err

@@ -50,7 +50,7 @@ class PersonConfig:
     pinch: PinchConfig = field(default_factory=PinchConfig)
     teach_xy_jitter: float = 0.03  # m around the workspace centre where a taught object is put
     # Where objects wait: lanes along y on the table's far side between these x, out of the
-    # arm's views (they reach x = 0.72 m); bench_scenario's table holds them.
+    # arm's views (they reach x = 0.72 m); harness/scenarios.py's roomy table holds them.
     aside_x_from: float = 0.75
     aside_x_to: float = 1.24
     aside_y: tuple[float, float] = (-0.85, 0.85)
@@ -154,12 +154,14 @@ class SimulatedPerson:
             pose = default_poser().pose_for(target)
             self._set_hand(plant_context, pose)
             first = first or (pose, target)
-            if intrinsics is None or self._hand_in_view(station_context, plant_context, intrinsics):
+            if intrinsics is None or self.hand_in_view(station_context, intrinsics):
                 return pose, target
         self._set_hand(plant_context, first[0])
         return first
 
-    def _hand_in_view(self, station_context, plant_context, intrinsics: CameraIntrinsics) -> bool:
+    def hand_in_view(self, station_context, intrinsics: CameraIntrinsics) -> bool:
+        """Whether every key point of the hand is inside the wrist camera's image (a margin in)."""
+        plant_context = self.station.GetSubsystemContext(self.plant, station_context)
         X_WC = self.station.GetOutputPort(ports.CAMERA_POSE).Eval(station_context).GetAsMatrix4()
         points_C = transform_points(inverse(X_WC), hand_keypoints_W(self.plant, plant_context, self.hand))
         if (points_C[:, 2] <= 0).any():

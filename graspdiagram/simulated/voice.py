@@ -14,10 +14,12 @@ from pathlib import Path
 
 from graspdiagram.errors import GraspDiagramError
 from graspdiagram.language.audio import AudioClip, load_audio
+from graspdiagram.language.espeak import espeak_path, synthesize
 from graspdiagram.language.voice_clips import (
     ClipConfig,
     Synthesizer,
     VoiceManifest,
+    load_manifest,
     plan_request,
     render_clip,
     spoken_name,
@@ -61,6 +63,15 @@ class PersonVoice:
         if self.mode is VoiceMode.TEXT:
             return clip.text
         return render_clip(clip, self.config, self.synthesize)
+
+
+def person_voice(mode: VoiceMode) -> PersonVoice:
+    """The simulated person's voice: the shipped clips (espeak-ng, where installed, for objects
+    without clips), espeak-ng for every request, or text."""
+    if mode is VoiceMode.ESPEAK and espeak_path() is None:
+        raise GraspDiagramError("--voice espeak needs espeak-ng", "install it (make system-deps) or use --voice clips")
+    manifest = load_manifest() if mode is not VoiceMode.TEXT else None
+    return PersonVoice(mode, manifest=manifest, synthesize=synthesize if espeak_path() else None)
 
 
 def check_recording(path: str | Path) -> Path:

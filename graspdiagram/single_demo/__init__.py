@@ -2,8 +2,7 @@
 
 pipeline.py: the configuration, crop sets, Reptile initialisation and training of one network.
 diagram.py: the method as ONE diagram (demonstrate -> background training -> attempts).
-supervisor.py, monitor.py, trainer.py: its supervisor, attempt judge and background training.
-operator.py, runner.py: the scripted operator and the simulated run around the diagram.
-session.py: the `graspdiagram demo --method single-demo` flow with the object store.
-teleop.py: a human demonstrates with meshcat sliders and buttons.
+supervisor.py, monitor.py, trainer.py: its supervisor, the robot's own verdict on an attempt,
+and background training. The runs around it (the scripted and meshcat operators, the runner,
+the rehearsals, the demo) are the harness's (graspdiagram/harness).
 """

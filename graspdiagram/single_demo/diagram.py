@@ -3,7 +3,7 @@ simulated for the whole run: demonstrate -> background training -> many grasp at
 
     Inbox ─► SingleDemoSupervisor ─ee_pose_command, ee_twist_command, ee_command_mode,
       (Demonstrate, Attempt)  ▲ ▲      gripper_command─► station
-                              │ └─results── AttemptMonitor ◄── station (body_poses, gripper_state)
+                              │ └─results── AttemptMonitor ◄── station (ee_pose, gripper_state)
                   servo_*, status                ▲ status
     station color_image ─► GraspNetSystem ─activation─► SingleDemoServo ◄─attempt, motion─ supervisor
                            (the net in a ModelSlot: the BackgroundTrainer swaps it in)
@@ -11,9 +11,10 @@ simulated for the whole run: demonstrate -> background training -> many grasp at
 The supervisor plays the operator's demonstration, takes the hover frame and the grasp pose,
 starts training in the background while the diagram runs, puts the trained network into the
 slot the GraspNetSystem reads, and starts each attempt through the servo's `attempt` input;
-the AttemptMonitor judges each attempt (the object's true pose in simulation, the gripper on
-hardware). The world outside (a scripted operator, a bench moving the object, a person) only
-speaks into the Inbox.
+the AttemptMonitor says when each attempt is over and whether the gripper holds something (the
+robot's own belief; whether the object rose is judged outside, by the harness, on the world's
+true poses). The world outside (a scripted operator, a bench moving the object, a person) only
+speaks into the Inbox; the diagram reads no simulator truth, in simulation or on hardware.
 """
 
 from __future__ import annotations
@@ -33,10 +34,7 @@ from graspdiagram.single_demo.supervisor import SingleDemoSupervisor, Supervisor
 from graspdiagram.single_demo.trainer import BackgroundTrainer
 from graspdiagram.station import ports
 from graspdiagram.station.factory import make_station
-from graspdiagram.station.objects import object_info
-from graspdiagram.station.placement import model_of_instance
 
-TRUE_BODY_POSES = "true_body_poses"  # the hardware diagram's input for a rehearsal's judge
 COMMANDS = (ports.EE_POSE_COMMAND, ports.EE_TWIST_COMMAND, ports.EE_COMMAND_MODE, ports.GRIPPER_COMMAND)
 
 
@@ -58,19 +56,14 @@ class SingleDemoDiagram:
 def build_single_demo_diagram(scenario: Scenario, trainer: BackgroundTrainer | None = None,
                               config: SingleDemoConfig = SingleDemoConfig(),
                               supervisor_config: SupervisorConfig = SupervisorConfig(),
-                              monitor_config: MonitorConfig = MonitorConfig(), instance: str | None = None,
-                              meshcat=None, hardware: bool = False, lcm=None,
-                              judged_body: int | None = None) -> SingleDemoDiagram:
-    """The single-demo diagram for the scenario's arm. In simulation the monitor judges the
-    object `instance` (default: the scenario's only object) by its true pose. On hardware (on
-    `lcm`, default the scenario's bus) the diagram exports the monitor's `true_body_poses`
-    input: a rehearsal against hwsim connects the simulated world's poses there and names the
-    object's body as `judged_body`; otherwise, and with no object, the monitor judges by the
-    gripper."""
+                              monitor_config: MonitorConfig = MonitorConfig(),
+                              meshcat=None, hardware: bool = False, lcm=None) -> SingleDemoDiagram:
+    """The single-demo diagram for the scenario's arm, on the simulated station or (hardware=True)
+    on the hardware station speaking on `lcm` (default: the scenario's bus)."""
     trainer = trainer or BackgroundTrainer(config)
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", make_station(
-        scenario, meshcat, hardware=hardware, render_on_demand=not hardware, body_poses=not hardware, lcm=lcm))
+        scenario, meshcat, hardware=hardware, render_on_demand=not hardware, lcm=lcm))
     camera = station.wrist_camera
     if camera is None:
         raise GraspDiagramError("the single-demo servo needs the wrist camera; the scenario has none",
@@ -98,20 +91,11 @@ def build_single_demo_diagram(scenario: Scenario, trainer: BackgroundTrainer | N
     for name in ("attempt", "motion"):
         builder.Connect(supervisor.GetOutputPort(name), servo.GetInputPort(name))
 
-    body, X_OG_reference = judged_body, None
-    instance = instance or (None if hardware else _only_object(list(station.objects)))
-    if instance is not None:
-        body = body if hardware else int(station.object_body(instance).index())
-        X_OG_reference = object_info(model_of_instance(scenario, instance)).X_OG_reference()
-    monitor = builder.AddNamedSystem("monitor", AttemptMonitor(body, X_OG_reference, monitor_config))
+    monitor = builder.AddNamedSystem("monitor", AttemptMonitor(monitor_config))
     builder.Connect(servo.GetOutputPort("status"), monitor.GetInputPort("status"))
     builder.Connect(grasp_net.GetOutputPort("activation"), monitor.GetInputPort("activation"))
     for name in (ports.EE_POSE, ports.GRIPPER_STATE):
         builder.Connect(station.GetOutputPort(name), monitor.GetInputPort(name))
-    if hardware:
-        builder.ExportInput(monitor.GetInputPort(ports.BODY_POSES), TRUE_BODY_POSES)
-    else:
-        builder.Connect(station.GetOutputPort(ports.BODY_POSES), monitor.GetInputPort(ports.BODY_POSES))
     builder.Connect(monitor.GetOutputPort("results"), supervisor.GetInputPort("results"))
 
     builder.ExportInput(station.GetInputPort(ports.FAULT_RESET), ports.FAULT_RESET)
@@ -122,11 +106,3 @@ def build_single_demo_diagram(scenario: Scenario, trainer: BackgroundTrainer | N
     diagram = builder.Build()
     diagram.set_name(f"single_demo_{scenario.arm}")
     return SingleDemoDiagram(diagram, station, supervisor, grasp_net, servo, monitor, inbox, slot, trainer)
-
-
-def _only_object(names: list[str]) -> str | None:
-    """The one object the monitor judges (None in an empty scene: it judges by the gripper)."""
-    if len(names) > 1:
-        raise GraspDiagramError(f"the single-demo monitor judges one object; the scenario has {len(names)}",
-                                "pass instance= naming the object to judge")
-    return names[0] if names else None

@@ -43,12 +43,6 @@ def make_round(labels: np.ndarray, ways: int, rng: np.random.Generator) -> Round
     return Round(support, queries, qc, ep, true_col)
 
 
-def round_probs(p_all: np.ndarray, rnd: Round) -> np.ndarray:
-    """From P(same) of every query vs every support, (k, Q, N), the episode slices (k, Q, C)."""
-    q = np.arange(len(rnd.queries))[:, None]
-    return p_all[:, q, rnd.episode_classes]
-
-
 def accuracies(p_ep: np.ndarray, true_column: np.ndarray) -> dict:
     """Accuracies of the episodes: per net, their mean, soft vote, hard vote."""
     single = (voting.classify_single(p_ep) == true_column[None]).mean(axis=1)

@@ -72,15 +72,6 @@ def principal_axis_px(mask: np.ndarray) -> tuple[np.ndarray, float]:
     return np.array([cu, cv]), float(angle)
 
 
-def points_of_mask(
-    mask: np.ndarray, depth: np.ndarray, intrinsics: CameraIntrinsics
-) -> np.ndarray:
-    """Camera-frame points (N, 3) of the mask's pixels that have a depth reading."""
-    good = mask & valid_depth(depth)
-    v, u = np.nonzero(good)
-    return intrinsics.backproject(u, v, depth[v, u])
-
-
 def centroid_and_axis_3d(points_C: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
     """Mean point and unit major axis (largest-variance direction) of a point set."""
     if len(points_C) < 3:

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from graspdiagram.imitation.session import ImitationSession, RequestRow
+from graspdiagram.harness.imitation_session import ImitationSession, RequestRow
 from graspdiagram.language.audio import load_audio
 from graspdiagram.simulated.person import SimulatedPerson
 
@@ -53,13 +53,24 @@ def run_demo_script(session: ImitationSession, person: SimulatedPerson, script: 
     return rows
 
 
+def _seconds(value) -> str:
+    return "-" if value is None else f"{value:.1f}"
+
+
 def results_table(rows: list[RequestRow]) -> str:
-    head = f"{'request':28s} {'heard':34s} {'result':10s} {'picked':12s} {'grip err':>8s} {'s to lift':>9s}"
-    lines = [head, "-" * len(head)]
+    """One line a request, the columns the imitation bench reports: what was asked and heard, the
+    outcome, what the judge saw lifted, the grip error, the simulated seconds from the end of the
+    utterance to heard / located / lifted and held, and the robot's latency (simulated time +
+    the compute time of speech, segmentation, matching and planning)."""
+    head = (f"{'request':24s} {'heard':30s} {'result':10s} {'picked':12s} {'grip err':>9s} {'heard':>6s} "
+            f"{'found':>6s} {'lifted':>6s} {'robot':>6s}")
+    lines = [head, f"{'':24s} {'':30s} {'':10s} {'':12s} {'cm / deg':>9s} {'(simulated s from the end of the utterance)':>20s}"[:len(head)],
+             "-" * len(head)]
     for r in rows:
         what = f"{r.intent} {r.name}"
-        err = "-" if r.grip_error_cm is None else f"{r.grip_error_cm:.2f} cm"
-        lift = f"{r.wall_seconds:.1f}" if r.intent == "pick" and r.success else "-"
-        ok = "ok" if r.success else r.result
-        lines.append(f"{what[:28]:28s} {r.heard[:34]:34s} {ok:10s} {(r.picked or '-')[:12]:12s} {err:>8s} {lift:>9s}")
+        err = "-" if r.grip_error_cm is None else f"{r.grip_error_cm:.1f}/{r.grip_angle_deg or 0:.0f}"
+        ok = "ok" if r.success else (r.result if not r.harness_error else "harness")
+        lines.append(f"{what[:24]:24s} {r.heard[:30]:30s} {ok[:10]:10s} {(r.picked or '-')[:12]:12s} {err:>9s} "
+                     f"{_seconds(r.phases.get('heard')):>6s} {_seconds(r.phases.get('located')):>6s} "
+                     f"{_seconds(r.phases.get('lifted_and_held')):>6s} {_seconds(r.request_to_lift_robot_seconds):>6s}")
     return "\n".join(lines)

@@ -22,9 +22,9 @@ from graspdiagram.learning.grasp_weights import load_grasp_net, save_grasp_net
 from graspdiagram.scenario import ObjectPlacement, Pose, Workspace, scenario_from
 from graspdiagram.single_demo.diagram import build_single_demo_diagram
 from graspdiagram.single_demo.pipeline import SingleDemoConfig, meta_init_for
-from graspdiagram.single_demo.rehearsal import build_process_rehearsal
-from graspdiagram.single_demo.runner import SingleDemoRunner
-from graspdiagram.single_demo.teleop import record_demonstration_interactive
+from graspdiagram.harness.rehearsal import build_process_rehearsal
+from graspdiagram.harness.single_demo_runner import SingleDemoRunner
+from graspdiagram.harness.teleop import record_demonstration_interactive
 from graspdiagram.single_demo.trainer import BackgroundTrainer
 from graspdiagram.station.objects import object_info
 from graspdiagram.store import ObjectStore
@@ -82,13 +82,13 @@ def run_single_demo_session(args, say: Callable[[str], None] = print) -> dict:
     if args.hardware:
         # the hardware station on the scenario's bus; the object moved and judged over the world
         # channel of graspdiagram hwsim running beside it (a real arm has no world channel)
-        built, world = build_process_rehearsal(scenario, model, trainer, config, meshcat)
-        runner = SingleDemoRunner(built, scenario, watched=meshcat is not None, world=world)
+        rehearsal = build_process_rehearsal(scenario, model, trainer, config, meshcat)
+        built, runner = rehearsal.built, rehearsal.runner(scenario, watched=meshcat is not None)
         say(f"   hardware station on {scenario.hardware.lcm_url or 'the default LCM bus'}: waiting for the arm and hwsim's world")
         runner.start()
         runner.place(model, demo_pose.to_rigid_transform())
     else:
-        built = build_single_demo_diagram(scenario, trainer, config, instance=model, meshcat=meshcat)
+        built = build_single_demo_diagram(scenario, trainer, config, meshcat=meshcat)
         runner = SingleDemoRunner(built, scenario, watched=meshcat is not None)
     say(f"1/3 demonstrating '{name}' with the {scenario.arm} ({args.operator} operator)")
     if args.operator == "meshcat":

@@ -17,7 +17,7 @@ import threading
 from typing import Callable, Iterable
 
 from graspdiagram.errors import GraspDiagramError
-from graspdiagram.imitation.session import ImitationSession, RequestRow
+from graspdiagram.harness.imitation_session import ImitationSession, RequestRow
 from graspdiagram.language.audio import AudioClip
 
 QUIT = "quit"

@@ -4,14 +4,14 @@ world around it (the scripted operator, a person moving the object between attem
     runner = SingleDemoRunner(build_single_demo_diagram(scenario, trainer), scenario)
     demo = runner.demonstrate("mug", X_OG)     # the operator's demonstration, played by the supervisor
     training = runner.wait_trained()           # the diagram keeps running while the net trains
-    result = runner.attempt("mug", X_WO)       # the person puts the mug at X_WO; the monitor judges
+    result = runner.attempt("mug", X_WO)       # the person puts the mug at X_WO; the judge's verdict
 
 The robot's side is the diagram (built once, never rebuilt); the runner only speaks into the
 supervisor's Inbox, moves the object between attempts (setting its pose, as the imitation
 session's person does) and advances the simulator until the supervisor answers. Where the
-objects live is its world: the diagram's own simulated station, hwsim beside a hardware diagram
-in one process (SimulatedWorld), or hwsim in another process over its world channel
-(HwsimProcessWorld, paced to real time).
+objects live is its world (harness/world.py): the diagram's own simulated station, hwsim beside
+a hardware diagram in one process (SimulatedWorld), or hwsim in another process over its world
+channel (HwsimProcessWorld, paced to real time).
 """
 
 from __future__ import annotations
@@ -20,25 +20,49 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import Diagram
 from tqdm import tqdm
 
 from graspdiagram.errors import GraspDiagramError
 from graspdiagram.scenario import Scenario
-from graspdiagram.hwsim.world import FRAMES_AFTER_MOVE_S, HWSIM_STARTUP_S, RemoteWorld
-from graspdiagram.single_demo.diagram import TRUE_BODY_POSES, SingleDemoDiagram, build_single_demo_diagram
+from graspdiagram.harness.operator import demonstration_script
+from graspdiagram.harness.world import SimulatedWorld, World
+from graspdiagram.single_demo.diagram import SingleDemoDiagram, build_single_demo_diagram
+from graspdiagram.control.servo import Phase as ServoPhase
+from graspdiagram.control.servo import ServoStatus
 from graspdiagram.single_demo.monitor import AttemptResult
-from graspdiagram.single_demo.operator import demonstration_script
 from graspdiagram.single_demo.pipeline import SingleDemoConfig
 from graspdiagram.single_demo.supervisor import Attempt, Demonstrate, Learn, Phase, SupervisorStatus
 from graspdiagram.station import ports
 from graspdiagram.station.fault_reset import FaultReset
+from graspdiagram.station.grasp_check import GraspOutcome, PickSamples, judge_pick, object_heights
 from graspdiagram.station.objects import object_info
 from graspdiagram.station.placement import model_of_instance
 from graspdiagram.station.simulator import make_simulator
 from graspdiagram.values import Demonstration
+
+
+@dataclass
+class JudgedAttempt:
+    """An attempt as the judge saw it on the world's true poses, and as the robot saw it."""
+
+    robot: AttemptResult  # the monitor's verdict (the gripper's height and width)
+    outcome: GraspOutcome  # the judge's
+
+    @property
+    def success(self) -> bool:
+        return self.outcome.success
+
+    def as_dict(self) -> dict:
+        robot = self.robot.as_dict()
+        failed = self.robot.phase == ServoPhase.FAILED.value
+        return {
+            "success": self.outcome.success,
+            "reason": robot["reason"] if failed and not self.outcome.success else self.outcome.reason,
+            **{k: robot[k] for k in ("phase", "servo_seconds", "sim_seconds", "wall_seconds")},
+            "robot_verdict": robot["reason"],
+            **{k: v for k, v in self.outcome.as_dict().items() if k not in ("success", "reason")},
+        }
 
 
 @dataclass(frozen=True)
@@ -49,77 +73,22 @@ class RunnerConfig:
     train_timeout_s: float = 3600.0  # wall seconds training may take
 
 
-@dataclass
-class SimulatedWorld:
-    """Where the objects the runner moves live: `station` (a SimStation) inside `diagram`, the
-    diagram the runner simulates. Default: the single-demo diagram's own simulated station; in
-    a rehearsal in one process, hwsim's station beside the hardware diagram (rehearsal.py)."""
-
-    diagram: Diagram
-    station: Diagram
-    paced = False  # simulated as fast as it goes (everything in it is simulated)
-    frames_s = 0.0  # the camera sees a moved object at once
-    startup_s = 10.0  # simulated s for the streams to start and the world to be ready
-
-    def ready(self) -> bool:
-        return True
-
-    def object_pose(self, root, instance: str) -> RigidTransform:
-        return self.station.object_pose(self.station.GetMyContextFromRoot(root), instance)
-
-    def put(self, root, instance: str, X_WO: RigidTransform) -> None:
-        self.station.set_object_pose(self.station.GetMyMutableContextFromRoot(root), instance, X_WO)
-
-    def arrived(self, instance: str, X_WO: RigidTransform) -> bool:
-        return True
-
-    def refresh(self, root) -> None:
-        """Nothing to bring in: the judge reads the plant's poses through the diagram."""
-
-
-@dataclass
-class HwsimProcessWorld:
-    """hwsim in another process, reached over its world channel (hwsim/world.py): the runner
-    simulates the hardware diagram alone and feeds the monitor the judged object's true pose
-    (index 0 of `true_body_poses`: build the diagram with judged_body=0)."""
-
-    diagram: Diagram
-    remote: RemoteWorld
-    instance: str
-    paced = True  # in real time: hwsim runs against the wall clock
-    frames_s = FRAMES_AFTER_MOVE_S  # an attempt on an older frame servos to where the object was
-    startup_s = HWSIM_STARTUP_S
-
-    def ready(self) -> bool:
-        return self.instance in self.remote.poses
-
-    def object_pose(self, root, instance: str) -> RigidTransform:
-        return self.remote.object_pose(instance)
-
-    def put(self, root, instance: str, X_WO: RigidTransform) -> None:
-        self.remote.request({instance: X_WO})
-
-    def arrived(self, instance: str, X_WO: RigidTransform) -> bool:
-        return self.remote.arrived(instance, X_WO)
-
-    def refresh(self, root) -> None:
-        if self.instance in self.remote.poses:
-            self.diagram.GetInputPort(TRUE_BODY_POSES).FixValue(
-                root, AbstractValue.Make([self.remote.poses[self.instance]]))
-
-
 class SingleDemoRunner:
     """Runs demonstrations and attempts on one built single-demo diagram in its world."""
 
     def __init__(self, built: SingleDemoDiagram, scenario: Scenario, config: RunnerConfig = RunnerConfig(),
-                 watched: bool = False, world: SimulatedWorld | HwsimProcessWorld | None = None):
+                 watched: bool = False, world: World | None = None, diagram=None):
+        """`diagram`: the diagram to simulate where it is not the robot's own (a rehearsal's,
+        holding hwsim beside the hardware diagram); `world`: where the object lies (default:
+        the robot's own simulated station)."""
         self.built, self.scenario, self.config, self.watched = built, scenario, config, watched
-        self.world = world or SimulatedWorld(built.diagram, built.station)
-        self.simulator = make_simulator(self.world.diagram, scenario, watched=watched)
+        self.world = world or SimulatedWorld(built.station)
+        simulated = diagram if diagram is not None else built.diagram
+        self.simulator = make_simulator(simulated, scenario, watched=watched)
         self.realtime_rate = 1.0 if self.world.paced else self.simulator.get_target_realtime_rate()
         self.simulator.set_target_realtime_rate(self.realtime_rate)
         self.root = self.simulator.get_mutable_context()
-        self._diagram_context = (self.root if self.world.diagram is built.diagram
+        self._diagram_context = (self.root if simulated is built.diagram
                                  else built.diagram.GetMyContextFromRoot(self.root))
         self._resets = FaultReset(built.diagram, self._diagram_context)
         self.simulator.Initialize()
@@ -154,7 +123,6 @@ class SingleDemoRunner:
         return self.world.object_pose(self.root, instance)
 
     def _advance(self, seconds: float | None = None) -> None:
-        self.world.refresh(self.root)
         self.simulator.AdvanceTo(self.time + (self.config.step_s if seconds is None else seconds))
 
     def _request(self, request) -> SupervisorStatus:
@@ -169,13 +137,16 @@ class SingleDemoRunner:
                                     "wait until it is ready (status.phase) and send the request again")
         return status
 
-    def _run_until(self, done, what: str) -> SupervisorStatus:
+    def _run_until(self, done, what: str, watch=None) -> SupervisorStatus:
+        """Advances until done(status); `watch()` after every step (the judge's samples)."""
         end = self.time + self.config.request_timeout_s
         while not done(self.status):
             if self.time >= end:
                 raise GraspDiagramError(f"{what} did not finish in {self.config.request_timeout_s:.0f} simulated s "
                                         f"(phase: {self.status.phase.value})", "see the log of graspdiagram.single_demo")
             self._advance()
+            if watch is not None:
+                watch()
         return self.status
 
     def demonstrate(self, instance: str, X_OG: np.ndarray | None = None,
@@ -244,29 +215,54 @@ class SingleDemoRunner:
 
     def place(self, instance: str, X_WO: RigidTransform) -> None:
         """The person puts the object at X_WO (at rest) and lets it settle."""
-        self.world.put(self.root, instance, X_WO)
+        self.world.put(self.root, {instance: X_WO})
         end = self.time + self.config.request_timeout_s
-        while not self.world.arrived(instance, X_WO):
+        while not self.world.arrived({instance: X_WO}):
             if self.time >= end:
                 raise GraspDiagramError(f"the world did not put {instance!r} at {X_WO.translation().round(3).tolist()}",
                                         "check that graspdiagram hwsim runs on the same LCM bus")
             self._advance()
         self._advance(self.config.settle_s + self.world.frames_s)
 
-    def attempt(self, instance: str | None = None, X_WO: RigidTransform | None = None) -> AttemptResult:
-        """One attempt (after the person puts `instance` at X_WO, where given); its verdict."""
+    def _robot_out(self, port: str):
+        robot = self.built.station
+        return robot.GetOutputPort(port).Eval(robot.GetMyContextFromRoot(self.root))
+
+    def _heights(self) -> dict[str, float]:
+        return object_heights({name: self.world.object_pose(self.root, name) for name in self.world.objects})
+
+    def attempt(self, instance: str, X_WO: RigidTransform | None = None) -> JudgedAttempt:
+        """One attempt on `instance` (after the person puts it at X_WO, where given), judged on
+        the world's true poses (station/grasp_check.py) through the servo's close, lift and hold;
+        with the robot's own verdict beside it."""
         if X_WO is not None:
             self.place(instance, X_WO)
+        model = model_of_instance(self.scenario, instance)
+        samples = PickSamples(instance, rest=self._heights())
+        executed: list[np.ndarray] = []  # X_OG when the lift starts
+
+        def watch():
+            servo: ServoStatus = self.built.diagram.GetOutputPort("servo_status").Eval(self._diagram_context)
+            if servo.phase not in (ServoPhase.CLOSE, ServoPhase.LIFT, ServoPhase.DONE):
+                return
+            samples.sample(self.time, self._heights(), float(self._robot_out(ports.GRIPPER_STATE)[0]))
+            if not executed and servo.phase is ServoPhase.LIFT:  # the robot's hand in the object's true frame
+                X_WO_now = self.world.object_pose(self.root, instance)
+                executed.append(X_WO_now.inverse().multiply(self._robot_out(ports.EE_POSE)).GetAsMatrix4())
+
         self._request(Attempt())
         # The supervisor leaves ATTEMPT on the monitor's verdict, then returns to the start pose.
-        self._run_until(lambda s: s.phase not in (Phase.ATTEMPT, Phase.RETURN),
-                        "the attempt and the return to the start pose")
-        return self.results[-1]
+        self._run_until(lambda s: s.phase is not Phase.ATTEMPT, "the attempt", watch)
+        robot = self.results[-1]
+        outcome = judge_pick(samples, X_OG_executed=executed[0] if executed else None,
+                             X_OG_reference=object_info(model).X_OG_reference())
+        self._run_until(lambda s: s.phase is not Phase.RETURN, "the return to the start pose")
+        return JudgedAttempt(robot, outcome)
 
 
 def record_demonstration(scenario: Scenario, instance: str, config: SingleDemoConfig = SingleDemoConfig(),
                          X_OG: np.ndarray | None = None) -> Demonstration:
     """Only the demonstration (no training): the single-demo diagram, run until the operator's
     demonstration is recorded."""
-    runner = SingleDemoRunner(build_single_demo_diagram(scenario, config=config, instance=instance), scenario)
+    runner = SingleDemoRunner(build_single_demo_diagram(scenario, config=config), scenario)
     return runner.demonstrate(instance, X_OG, config.hover_camera_height, config.grasp_force, train=False)
