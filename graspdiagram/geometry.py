@@ -10,6 +10,10 @@ from typing import Sequence
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
+# The world's up, +Z of W: the table's normal (station/scene.py puts W on the table top).
+UP_W = np.array([0.0, 0.0, 1.0])
+UP_W.setflags(write=False)
+
 
 def frame_from_axes(x: np.ndarray, y: np.ndarray, z: np.ndarray, origin: np.ndarray) -> np.ndarray:
     """The 4x4 transform whose rotation columns are x, y, z and whose translation is origin."""

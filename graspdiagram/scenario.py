@@ -152,7 +152,7 @@ class HardwareConfig:
     Message stamps (utime) are wall-clock microseconds, as drake-franka-driver's; the arm's
     status counts as stale when older than status_age_limit by this computer's clock (the
     peers' clocks must agree to a few ms: one host, or chrony/PTP). Camera frames count by
-    their arrival.
+    their arrival. `clock` and `time_scale` choose that clock (station/hardware/clock.py).
     """
 
     lcm_url: str = ""  # "" = DrakeLcm's default, udpm://239.255.76.67:7667?ttl=0
@@ -164,6 +164,17 @@ class HardwareConfig:
     check_period: float = 0.005  # s between freshness checks
     limits: HardwareLimits = field(default_factory=HardwareLimits)
     camera_mount: Pose | None = None  # calibrated X_GC: wrist camera C in grasp frame G; None: the model's
+    # What stamps and judges freshness: "wall" (a real arm; hwsim in its own process) or
+    # "simulation" (hwsim and the hardware diagram in ONE simulator: the simulated time).
+    clock: str = "wall"
+    # Rehearsal seconds per wall second. A real arm is 1.0 (its driver keeps the wall clock); a
+    # rehearsal against hwsim on a loaded machine may slow both sides down (e.g. 0.25): hwsim
+    # and the diagram are paced at this fraction of real time and every limit above counts
+    # rehearsal seconds, so the real limits hold. hwsim and the diagram must read the same value.
+    time_scale: float = 1.0
+    # s: a two-process rehearsal raises every freshness limit to at least this (0: the real
+    # limits). An explicit choice for real time on a loaded machine; hwsim's report records it.
+    rehearsal_age_floor: float = 0.0
 
 
 @dataclass

@@ -2,7 +2,9 @@
 over LCM (run by tests/test_hwsim_two_process.py inside a network namespace).
 
 python tests/hardware_client.py SCENARIO: waits for the arm's status, moves the grasp frame,
-closes the gripper, reads camera frames; prints one JSON line (errors, latency, faults).
+closes the gripper, reads camera frames; prints one JSON line (errors, latency, faults). It runs
+at the scenario's hardware.time_scale, as hwsim does, and every age and latency it reports is
+in the station's clock's (rehearsal) seconds; the wall-clock figures are marked _wall.
 """
 
 from __future__ import annotations
@@ -18,24 +20,27 @@ from pydrake.systems.analysis import Simulator
 
 from graspdiagram.scenario import load_scenario
 from graspdiagram.station import ports
+from graspdiagram.station.hardware.clock import utime
 from graspdiagram.station.factory import make_station
 
+STARTUP_TIMEOUT_S = 120.0  # wall s for hwsim beside it to start (a timeout, not a bound)
 TYPES = {"panda": (lcmt_panda_command, lcmt_panda_status), "gen3": (lcmt_jaco_command, lcmt_jaco_status)}
 
 
 def main(path: str) -> dict:
     scenario = load_scenario(path)
     station = make_station(scenario, hardware=True)
+    clock = station.clock  # the scenario's: the wall clock at hardware.time_scale
     command_type, status_type = TYPES[scenario.arm]
     sent, echoed = {}, []
     station.lcm.Subscribe(station.channels.arm_command, lambda d: _sent(sent, command_type.decode(d)))
-    station.lcm.Subscribe(station.channels.arm_status, lambda d: echoed.append((time.time(), status_type.decode(d))))
+    station.lcm.Subscribe(station.channels.arm_status, lambda d: echoed.append((clock.now(None), status_type.decode(d))))
     simulator = Simulator(station)
-    simulator.set_target_realtime_rate(1.0)
+    simulator.set_target_realtime_rate(scenario.hardware.time_scale)
     context = station.GetMyMutableContextFromRoot(simulator.get_mutable_context())
     simulator.Initialize()
     startup_faults = set()
-    deadline = time.time() + 20.0
+    deadline = time.time() + STARTUP_TIMEOUT_S
     while time.time() < deadline:  # until every stream flows; a start-up fault gets one reset
         simulator.AdvanceTo(context.get_time() + 0.1)
         fault = station.GetOutputPort(ports.FAULT).Eval(context)
@@ -50,7 +55,7 @@ def main(path: str) -> dict:
     target = RigidTransform(X0.rotation(), X0.translation() + [0.05, 0.05, -0.05])
     station.GetInputPort(ports.EE_POSE_COMMAND).FixValue(context, target)
     station.GetInputPort(ports.GRIPPER_COMMAND).FixValue(context, [0.0, 40.0])
-    motion_utime = int(time.time() * 1e6)  # holds before this repeat the position hwsim starts at
+    motion_utime = utime(clock, None)  # holds before this repeat the position hwsim starts at
     faults = set()
     t_end = context.get_time() + 2.5
     slowest_chunk = 0.0
@@ -81,7 +86,8 @@ def main(path: str) -> dict:
         "status_age_at_handling_ms": {"median": 1e3 * float(np.median(ages)), "p99": 1e3 * float(np.percentile(ages, 99)),
                                        "max": 1e3 * float(ages.max())},
         "status_gap_max_ms": 1e3 * float(gaps.max()),
-        "slowest_50ms_chunk_s": slowest_chunk,
+        "slowest_50ms_chunk_s_wall": slowest_chunk,
+        "time_scale": scenario.hardware.time_scale,
         "status_gap_max_after_motion_s": float(echoed[int(np.argmax(gaps))][0] - motion_utime * 1e-6),
         "latency_ms": {"n": len(latency), "median": 1e3 * float(np.median(latency)) if latency else None,
                        "p99": 1e3 * float(np.percentile(latency, 99)) if latency else None},

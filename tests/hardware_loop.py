@@ -1,7 +1,13 @@
-"""The hardware station and hwsim in one process over memq:// (one Simulator), for tests."""
+"""The hardware station and hwsim in one process over memq:// (one Simulator), for tests.
+
+Both run on the simulation clock by default (station/hardware/clock.py), as a one-process
+rehearsal does: every stamp, age and expiry is in simulated seconds, so the scenario's real
+limits (50 ms status, 0.1 s expiry) hold however slowly this machine runs the simulation.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -11,6 +17,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from graspdiagram.hwsim.peer import HwSim
 from graspdiagram.scenario import Scenario
+from graspdiagram.station.hardware.clock import SIMULATION, Clock, clock_for
 from graspdiagram.station.hardware.station import HardwareStation
 
 
@@ -30,14 +37,21 @@ class Tap:
 
 
 class Loop:
-    def __init__(self, scenario: Scenario, realtime: float = 0.0):
+    """`clock`: both sides' (default: the simulation clock; a test of the wall-clock stamps
+    gives a WallClock)."""
+
+    def __init__(self, scenario: Scenario, clock: Clock | None = None):
+        if clock is None:
+            scenario = dataclasses.replace(scenario, hardware=dataclasses.replace(scenario.hardware, clock=SIMULATION))
+            clock = clock_for(scenario.hardware)
+        self.clock = clock
         self.lcm = DrakeLcm("memq://")
         builder = DiagramBuilder()
-        self.station = builder.AddSystem(HardwareStation(scenario, lcm=self.lcm))
-        self.hwsim = builder.AddSystem(HwSim(scenario, lcm=self.lcm))
+        self.station = builder.AddSystem(HardwareStation(scenario, lcm=self.lcm, clock=clock))
+        self.hwsim = builder.AddSystem(HwSim(scenario, lcm=self.lcm, clock=clock))
         self.diagram = builder.Build()
         self.simulator = Simulator(self.diagram)
-        self.simulator.set_target_realtime_rate(realtime)
+        self.simulator.set_target_realtime_rate(0.0)  # as fast as it goes: the clock is the simulation's
         self.root = self.simulator.get_mutable_context()
         self.context = self.station.GetMyMutableContextFromRoot(self.root)
 
@@ -45,6 +59,10 @@ class Loop:
         tap = Tap(lcm_type, self.root.get_time)
         self.lcm.Subscribe(channel, tap)
         return tap
+
+    def now(self) -> float:
+        """The loop's clock now (seconds, as the stamps count them)."""
+        return self.clock.now(self.root)
 
     def advance(self, t: float) -> None:
         self.simulator.AdvanceTo(t)

@@ -121,3 +121,27 @@ def test_bench_station_reports_its_set_and_picks_the_sets_objects(capsys):
                              "what": result["set"]["what"]}
     rows = result["panda"]["grasp_rows"]
     assert [(r["seed"], r["object"]) for r in rows] == [(5003, GRASP_EVAL_OBJECTS[0]), (5004, GRASP_EVAL_OBJECTS[1])]
+    for r in rows:  # the judge's errors in bench imitation's units
+        assert r["grip_error_cm"] == pytest.approx(100 * r["position_error"], abs=1e-3)
+    assert "grip_error_cm_median" in result["panda"] and "grip_angle_deg_p90" in result["panda"]
+    run = _check_run(result)
+    assert run["config"]["grasp_trials"] == 2 and run["config"]["first_seed"] == 5003
+    assert run["config"]["objects"] == list(GRASP_EVAL_OBJECTS) and run["scenario"]["sha256"]
+
+
+def test_bench_registration_reports_its_set_and_run(capsys):
+    assert main(["bench", "registration", "--registrations", "1", "--scenes", "1", "--seed", "2", "--json", "-"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["set"]["bench"] == "registration" and result["set"]["role"] == "development"
+    run = _check_run(result)
+    assert run["config"]["bench"]["registrations"] == 1 and run["config"]["first_seed"] == 2
+    assert "plane_iterations" in run["config"]["bench"]["segmenter"]
+
+
+def _check_run(result: dict) -> dict:
+    """The run record (bench.provenance): the code, the configuration and the machine."""
+    run = result["run"]
+    assert len(run["commit"]) == 40 and isinstance(run["dirty"], bool)
+    assert run["config"] and run["machine"]["cpu_model"]
+    assert len(run["machine"]["load_average_end"]) == 3
+    return run

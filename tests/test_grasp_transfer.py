@@ -66,7 +66,7 @@ def test_out_of_reach_is_refused_with_the_reason():
     assert plan.X_WG is None
     assert plan.details["reach_m"] > GraspTransferConfig().max_reach
     # the same place is fine for an arm that reaches farther
-    assert _find(obj, far, camera_above((0.95, 0.2), 0.7), GraspTransferConfig(max_reach=1.2)).ok
+    assert _find(obj, far, camera_above((0.95, 0.2), 0.7), GraspTransferConfig(arm_reach=1.255)).ok
 
 
 def test_fingers_into_the_table_are_refused_with_the_reason():

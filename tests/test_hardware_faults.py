@@ -11,6 +11,7 @@ from graspdiagram.hwsim.panda import PandaDriverRules
 from graspdiagram.scenario import HardwareConfig, HardwareLimits, Scenario, without_cameras
 from graspdiagram.station import ports
 from graspdiagram.station.arms import arm_spec
+from graspdiagram.station.hardware.clock import WallClock, utime
 from graspdiagram.station.hardware.command_gate import CommandGate
 from graspdiagram.station.hardware.watchdog import FaultMonitor, FrameStream, StatusStream
 from graspdiagram.station.robot_model import GRASP_FRAME, make_control_plant
@@ -20,10 +21,12 @@ POSITION = lcmt_panda_status.CONTROL_MODE_POSITION
 
 
 class FakeClock:
+    """A Clock that stands still until the test moves it (`t`, seconds since the epoch)."""
+
     def __init__(self, t: float = 1.7e9):
         self.t = t
 
-    def __call__(self) -> float:
+    def now(self, context) -> float:
         return self.t
 
 
@@ -99,6 +102,7 @@ def test_fresh_streams_run_and_a_first_message_is_awaited_without_latching():
 
 @pytest.mark.parametrize("feed, expected", [
     (dict(arm_age=0.06), "arm_status on PANDA_STATUS is 0.06"),  # stopped or late
+    (dict(arm_age=-0.06), "stamped 0.060 s ahead of this clock"),  # another clock (hardware.clock, time_scale)
     (dict(gripper_age=0.6), "gripper_status on PANDA_HAND_STATUS is 0.6"),
     (dict(control_mode=lcmt_panda_status.CONTROL_MODE_VELOCITY), "mode mismatch: PANDA_STATUS reports control mode 2"),
     (dict(robot_mode=lcmt_panda_status.kReflex), "robot mode 'reflex'"),
@@ -136,6 +140,39 @@ def test_a_fault_clears_only_on_a_reset_edge_once_the_data_is_good():
     monitor.reset(1.0)
     monitor.step()
     assert not monitor.holding and monitor.fault == ""
+
+
+def test_a_slowed_wall_clock_counts_every_limit_in_rehearsal_seconds():
+    # hardware.time_scale 0.25 (a rehearsal slowed down on a loaded machine): both sides stamp
+    # and judge in rehearsal seconds, a quarter of the wall's, so the real 50 ms limit and 0.1 s
+    # expiry stand for 0.2 s and 0.4 s of wall time
+    wall = FakeClock()
+    clock = WallClock(rate=0.25, source=lambda: wall.t)
+    monitor = FaultMonitor([StatusStream("arm_status", "PANDA_STATUS", lcmt_panda_status(), 0.05, POSITION)], [],
+                           0.005, clock)
+    simulator = Simulator(monitor)
+    context = simulator.get_mutable_context()
+    monitor.GetInputPort("arm_status").FixValue(context, _status(clock.now(context)))
+    simulator.Initialize()
+    wall.t += 0.16  # 0.04 rehearsal seconds
+    simulator.AdvanceTo(0.01)
+    assert monitor.GetOutputPort(ports.FAULT).Eval(context) == ""
+    wall.t += 0.08  # 0.06
+    simulator.AdvanceTo(0.02)
+    assert "is 0.060 s old (limit 0.050 s)" in monitor.GetOutputPort(ports.FAULT).Eval(context)
+
+    panda = PandaDriverRules(0.002, 0.1, clock)
+    simulator = Simulator(panda)
+    context = simulator.get_mutable_context()
+    home = np.asarray(arm_spec("panda").home_q)
+    command = lcmt_panda_command()
+    command.control_mode_expected, command.num_joint_position, command.joint_position = POSITION, 7, list(home + 0.1)
+    command.utime = utime(clock, context) - int(0.09 * 1e6)  # 0.36 s of wall time ago: within the expiry
+    panda.GetInputPort("command").FixValue(context, command)
+    panda.GetInputPort("position").FixValue(context, home + 0.1)
+    panda.GetInputPort(ports.ARM_STATE).FixValue(context, np.concatenate([home, np.zeros(7)]))
+    simulator.AdvanceTo(0.01)
+    assert np.allclose(panda.GetOutputPort("target").Eval(context), home + 0.1)  # accepted
 
 
 def _gate(limits=HardwareLimits()):
@@ -225,10 +262,11 @@ def test_hwsim_drivers_ignore_expired_commands():
     assert np.allclose(panda.GetOutputPort("target").Eval(context), home)  # left at the last known command
 
 
-# -- the station and hwsim in one process, paced to real time ----------------------------------
+# -- the station and hwsim in one process, on the simulation clock: the 50 ms limit in simulated
+# seconds, however fast this machine runs it ----------------------------------------------------
 
 def _moving_loop(arm: str) -> tuple[Loop, RigidTransform]:
-    loop = Loop(without_cameras(Scenario(arm=arm)), realtime=1.0)
+    loop = Loop(without_cameras(Scenario(arm=arm)))
     loop.advance(0.2)
     X0 = RigidTransform(loop.out(ports.EE_POSE))
     target = RigidTransform(X0.rotation(), X0.translation() + [0.0, 0.2, -0.05])

@@ -1,4 +1,4 @@
-"""The hardware station: the simulated station's ports and types, wall-clock stamps, kinematics."""
+"""The hardware station: the simulated station's ports and types, wall-clock stamps, its clock, kinematics."""
 
 import time
 
@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from drake import lcmt_jaco_command, lcmt_panda_command, lcmt_panda_status
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
 from graspdiagram.errors import ScenarioError
@@ -13,6 +14,7 @@ from graspdiagram.scenario import HardwareConfig, Pose, Scenario, load_scenario,
 from graspdiagram.station import ports
 from graspdiagram.station.factory import make_station
 from graspdiagram.station.hardware.bus import ARM_CHANNELS
+from graspdiagram.station.hardware.clock import SIMULATION_EPOCH, WallClock, clock_for, utime
 from graspdiagram.station.sim_station import camera_in_grasp_frame
 from tests.conftest import REPO
 from tests.hardware_loop import Loop
@@ -55,14 +57,19 @@ def test_the_simulated_station_reports_no_fault():
 
 
 @pytest.mark.parametrize("arm, lcm_type", [("panda", lcmt_panda_command), ("gen3", lcmt_jaco_command)])
-def test_command_stamps_pass_a_50ms_wall_clock_expiry(arm, lcm_type):
-    """The simulation starts at t = 0; the driver compares stamps with its wall clock."""
-    loop = Loop(without_cameras(Scenario(arm=arm)))
+def test_command_stamps_are_the_wall_clock_when_they_go_out(arm, lcm_type):
+    """The simulation starts at t = 0; a real driver compares stamps with its wall clock, so
+    each command is stamped with the wall clock when it is published: after the run began and
+    before it arrives, never a cached stamp (whatever this machine's speed)."""
+    loop = Loop(without_cameras(Scenario(arm=arm)), clock=WallClock())
     commands = loop.tap(ARM_CHANNELS[arm][0], lcm_type)
+    began = time.time()
     loop.advance(0.5)
     assert len(commands.messages) >= 30  # 100 Hz once the status arrived
-    ages = np.array([arrived - m.utime * 1e-6 for arrived, m in commands.messages])
-    assert np.all(np.abs(ages) < 0.05), ages.max()
+    stamps = np.array([m.utime * 1e-6 for _, m in commands.messages])
+    arrivals = np.array([arrived for arrived, _ in commands.messages])
+    assert np.all(stamps >= began - 1e-6) and np.all(stamps <= arrivals + 1e-6)
+    assert np.all(np.diff(stamps) > 0)  # a fresh stamp on every message
     assert abs(time.time() - loop.root.get_time()) > 1e6  # the context time is not the wall clock
     last = commands.messages[-1][1]
     if arm == "panda":
@@ -110,6 +117,21 @@ def test_channels_come_from_the_scenario():
     assert station.channels.arm_status == "MY_GEN3_STATUS"
     assert station.channels.arm_command == "KINOVA_GEN3_COMMAND"
     assert station.channels.gripper_command == "ROBOTIQ_2F85_COMMAND"
+
+
+def test_the_scenario_names_the_clock_and_a_wrong_one_is_refused():
+    assert clock_for(HardwareConfig()) == WallClock()  # a real arm: the wall clock, real time
+    assert clock_for(HardwareConfig(time_scale=0.25)) == WallClock(rate=0.25)
+    simulated = clock_for(HardwareConfig(clock="simulation"))
+    context = LeafSystem().CreateDefaultContext()
+    context.SetTime(2.5)
+    assert simulated.now(context) == SIMULATION_EPOCH + 2.5 and utime(simulated, context) > 0
+    with pytest.raises(ScenarioError, match="hardware.clock"):
+        clock_for(HardwareConfig(clock="gps"))
+    with pytest.raises(ScenarioError, match="hardware.time_scale"):
+        clock_for(HardwareConfig(time_scale=1.5))
+    with pytest.raises(ScenarioError, match="hardware.time_scale"):
+        clock_for(HardwareConfig(clock="simulation", time_scale=0.5))
 
 
 def test_a_bad_hardware_field_is_refused_naming_it():

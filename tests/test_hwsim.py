@@ -9,7 +9,7 @@ from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
 from graspdiagram.hwsim.pacing import run_paced
 from graspdiagram.hwsim.peer import HwSim
-from graspdiagram.scenario import HardwareConfig, Scenario, without_cameras
+from graspdiagram.scenario import Scenario, without_cameras
 from graspdiagram.station import ports
 from graspdiagram.station.ports import EeCommandMode
 from tests.hardware_loop import Loop
@@ -51,9 +51,8 @@ def test_a_twist_command_moves_the_hand_that_way():
 
 
 def test_images_arrive_with_the_right_types_and_sizes():
-    # In one process the first render (VTK start-up) stalls the peer too: wider limits here.
-    scenario = Scenario(arm="panda", hardware=HardwareConfig(status_age_limit=2.0, gripper_status_age_limit=2.0))
-    loop = Loop(scenario)
+    # the real limits: on the simulation clock the first render (VTK start-up) stalls nothing
+    loop = Loop(Scenario(arm="panda"))
     loop.advance(0.25)
     color, depth = loop.out(ports.COLOR_IMAGE), loop.out(ports.DEPTH_IMAGE)
     assert isinstance(color, ImageRgba8U) and isinstance(depth, ImageDepth32F)
@@ -69,7 +68,9 @@ def test_images_arrive_with_the_right_types_and_sizes():
 
 
 def test_command_to_status_latency_over_memq():
-    """Wall time from a command's stamp to the first status echoing it as the desired position."""
+    """Simulated time from a command's stamp to the first status echoing it as the desired
+    position: the pipeline's own delay (the periods of the command, the driver and the status),
+    whatever this machine's speed; the wall-clock latency is a benchmark's (hardware_client.py)."""
     loop = Loop(without_cameras(Scenario(arm="panda")))
     commands = loop.tap("PANDA_COMMAND", lcmt_panda_command)
     statuses = loop.tap("PANDA_STATUS", lcmt_panda_status)
@@ -80,40 +81,68 @@ def test_command_to_status_latency_over_memq():
     loop.advance(0.8)
     sent = {tuple(m.joint_position): m.utime for _, m in commands.messages[moving:]}
     latency = {}
-    for arrived, status in statuses.messages:
-        key = tuple(status.joint_position_desired)
-        if key in sent and key not in latency:
+    for (_, status), arrived in zip(statuses.messages, statuses.sim_times):
+        key, arrived = tuple(status.joint_position_desired), loop.clock.epoch + arrived
+        if key in sent and key not in latency and arrived >= sent[key] * 1e-6:
             latency[key] = arrived - sent[key] * 1e-6
     values = np.array(list(latency.values()))
     assert len(values) > 0.8 * len(sent)
     assert np.median(values) < 0.02 and np.percentile(values, 99) < 0.05
 
 
+class SteppedWall:
+    """A steady clock for run_paced that moves only when told: `cost(t)` wall seconds for each
+    step ending at simulated time t (a slow or a fast machine, on demand)."""
+
+    def __init__(self, cost):
+        self.t, self.cost = 100.0, cost
+
+    def __call__(self) -> float:
+        return self.t
+
+    def step(self, context) -> None:
+        self.t += self.cost(context.get_time())
+
+
+def _paced(simulator, duration, cost, rate=1.0):
+    wall, lines = SteppedWall(cost), []
+    report = run_paced(simulator, duration, window=0.25, report=lines.append, between=wall.step, step=0.05,
+                       rate=rate, wall_clock=wall)
+    return report, lines
+
+
 def test_hwsim_alone_reports_its_real_time_factor():
-    peer = HwSim(without_cameras(Scenario(arm="gen3")))
-    simulator = Simulator(peer)
+    simulator = Simulator(HwSim(without_cameras(Scenario(arm="gen3"))))
     simulator.Initialize()
-    lines = []
-    report = run_paced(simulator, 0.5, window=0.25, report=lines.append)
-    assert report.simulated_s == pytest.approx(0.5)
-    assert report.realtime_factor <= 1.05  # paced: never faster than real time
-    assert all("cannot keep real time" in line for line in lines)
+    fast, lines = _paced(simulator, 0.5, lambda t: 0.04)  # 1.25x real time: never reported
+    assert fast.simulated_s == pytest.approx(0.5) and fast.realtime_factor == pytest.approx(1.25)
+    assert lines == [] and fast.windows_behind == []
+    slow, lines = _paced(simulator, 0.5, lambda t: 0.1 if t > 0.75 + 1e-9 else 0.05)  # the second window at 0.5x
+    assert slow.realtime_factor == pytest.approx(0.5 / 0.75)
+    assert len(lines) == 1 and "cannot keep real time: 0.50x over 0.8-1.0 s" in lines[0], lines
+    assert slow.windows_behind == [(pytest.approx(1.0), pytest.approx(0.5))]
+    # slowed to 0.5x (hardware.time_scale): its own pace is kept, a little less is reported
+    kept, lines = _paced(simulator, 0.25, lambda t: 0.1, rate=0.5)
+    assert kept.realtime_factor == pytest.approx(0.5) and lines == []
+    behind, lines = _paced(simulator, 0.25, lambda t: 0.125, rate=0.5)
+    assert len(lines) == 1 and "cannot keep real time at 0.50x: 0.40x" in lines[0], lines
 
 
 def test_an_interrupted_run_still_reports_what_ran():
     # `graspdiagram hwsim` runs until Ctrl-C; its report (rehearsals read it) covers the run
-    peer = HwSim(without_cameras(Scenario(arm="panda")))
-    simulator = Simulator(peer)
+    simulator = Simulator(HwSim(without_cameras(Scenario(arm="panda"))))
     simulator.Initialize()
+    wall = SteppedWall(lambda t: 0.125)
 
     def stop_after_a_while(context):
+        wall.step(context)
         if context.get_time() >= 0.3 - 1e-9:
             raise KeyboardInterrupt
 
-    report = run_paced(simulator, float("inf"), between=stop_after_a_while, step=0.1)
+    report = run_paced(simulator, float("inf"), between=stop_after_a_while, step=0.1, wall_clock=wall)
     assert report.interrupted
-    assert report.simulated_s == pytest.approx(0.3) and report.wall_s > 0.2
-    assert 0.5 < report.realtime_factor <= 1.05
+    assert report.simulated_s == pytest.approx(0.3) and report.wall_s == pytest.approx(0.375)
+    assert report.realtime_factor == pytest.approx(0.8)
 
 
 def test_hwsim_stops_and_reports_once_the_process_it_serves_has_ended(tmp_path):
@@ -121,16 +150,33 @@ def test_hwsim_stops_and_reports_once_the_process_it_serves_has_ended(tmp_path):
     import json
     import subprocess
     import sys
+    import threading
 
     from tests.conftest import REPO
 
-    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(3)"])
+    # the process hwsim serves lives until the test closes its stdin, once hwsim has said it runs
+    parent = subprocess.Popen([sys.executable, "-c", "import sys; sys.stdin.read()"], stdin=subprocess.PIPE)
     (tmp_path / "s.yaml").write_text("arm: gen3\ncameras: {}\nhardware: {lcm_url: 'memq://'}\n")
     report = tmp_path / "hwsim.json"
-    run = subprocess.run([sys.executable, "-m", "graspdiagram.cli", "hwsim", "--scenario", str(tmp_path / "s.yaml"),
-                          "--parent-pid", str(sleeper.pid), "--json", str(report)],
-                         cwd=REPO, capture_output=True, text=True, timeout=120)
-    sleeper.wait()
-    assert run.returncode == 0, run.stderr[-2000:]
+    hwsim = subprocess.Popen([sys.executable, "-m", "graspdiagram.cli", "hwsim", "--scenario", str(tmp_path / "s.yaml"),
+                              "--parent-pid", str(parent.pid), "--json", str(report)],
+                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    guard = threading.Timer(600, hwsim.kill)  # a hang ends the test (a timeout, not a bound)
+    guard.start()
+    try:
+        seen = []
+        for line in hwsim.stdout:  # its start-up takes what this machine needs; no bound on it
+            seen.append(line)
+            if line.startswith("hwsim running"):
+                break
+        assert seen and seen[-1].startswith("hwsim running"), "".join(seen)[-2000:]
+        parent.stdin.close()
+        parent.wait()
+        rest = hwsim.communicate()[0]  # it must stop by itself
+    finally:
+        guard.cancel()
+        parent.kill()
+        hwsim.kill()
+    assert hwsim.returncode == 0, ("".join(seen) + rest)[-2000:]
     result = json.loads(report.read_text())
-    assert result["interrupted"] and result["simulated_s"] > 0.5
+    assert result["interrupted"] and result["simulated_s"] > 0, result

@@ -1,5 +1,12 @@
 """hwsim and the hardware station in two processes over loopback multicast (DrakeLcm's default
-udpm URL), inside a network namespace the test makes (root and `unshare` needed, as on CI)."""
+udpm URL), inside a network namespace the test makes (root and `unshare` needed, as on CI).
+
+Both processes run on the wall clock slowed to TIME_SCALE (the scenario's hardware.time_scale):
+paced at a quarter of real time, with every stamp, limit and expiry in rehearsal seconds, so
+the real limits (50 ms status, 0.1 s expiry) hold while hwsim, its render thread and the
+diagram share 2 loaded cores (at real time the status was seen 51-53 ms old at a load of 3,
+250 ms at a load of 6). Every bound below is in rehearsal seconds.
+"""
 
 import json
 import os
@@ -12,6 +19,7 @@ import pytest
 from tests.conftest import REPO
 
 NAMESPACE_SETUP = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo"
+TIME_SCALE = 0.25
 
 
 def _namespace_reason() -> str | None:
@@ -29,21 +37,21 @@ def _namespace_reason() -> str | None:
 @pytest.mark.parametrize("arm", ["panda", "gen3"])
 def test_the_station_drives_hwsim_in_another_process(tmp_path, arm):
     scenario = tmp_path / "scenario.yaml"
-    # On 2 shared cores hwsim, its render thread, the station and other jobs compete: at a load
-    # of 3 the status was seen 51-53 ms old now and then, at a load of 6 (hwsim at 0.57x real
-    # time) 250 ms. This test checks the two processes work together, so it allows 1 s; the
-    # faults tests check the 50 ms limit in one process.
-    scenario.write_text(f"arm: {arm}\nhardware: {{status_age_limit: 1.0, gripper_status_age_limit: 1.0, "
-                        f"camera_age_limit: 1.0}}\n")
+    scenario.write_text(f"arm: {arm}\nhardware: {{time_scale: {TIME_SCALE}}}\n")  # the real limits
     python = sys.executable
     script = (f"{NAMESPACE_SETUP} && "
-              f"{python} -m graspdiagram.cli hwsim --scenario {scenario} --duration 40 --parent-pid $$ > {tmp_path}/hwsim.log 2>&1 & "
+              f"{python} -m graspdiagram.cli hwsim --scenario {scenario} --duration 40 --parent-pid $$ "
+              f"--json {tmp_path}/hwsim.json > {tmp_path}/hwsim.log 2>&1 & "
               f"peer=$!; {python} tests/hardware_client.py {scenario}; status=$?; kill $peer; wait $peer; exit $status")
     env = dict(os.environ, PYTHONPATH=str(REPO))
     run = subprocess.run(["unshare", "-n", "sh", "-c", script], cwd=REPO, env=env, capture_output=True, text=True,
-                         timeout=120)
+                         timeout=400)
     assert run.returncode == 0, run.stderr[-2000:] + (tmp_path / "hwsim.log").read_text()[-2000:]
     result = json.loads(run.stdout.strip().splitlines()[-1])
+    hwsim = json.loads((tmp_path / "hwsim.json").read_text())
+    result["hwsim"] = {k: hwsim[k] for k in ("realtime_factor", "windows_behind", "time_scale")}  # in the messages
+    assert hwsim["time_scale"] == result["time_scale"] == TIME_SCALE, result  # both sides read the same rate
+    assert hwsim["limits"]["status_age_limit"] == 0.05, result
     assert result["started"] == "", result
     assert result["faults"] == [""], result
     assert result["moved_m"] > 0.07 and result["error_m"] < 0.003, result
@@ -121,7 +129,7 @@ def test_the_imitation_console_picks_a_stored_object_from_hwsim_in_another_proce
     (tmp_path / "scenario.yaml").write_text(
         "arm: gen3\nobjects:\n  - {name: small_box, pose: {xyz: [0.50, 0.04, 0.0], rpy_deg: [0, 0, 30]}}\n"
         "  - {name: banana, pose: {xyz: [0.46, -0.08, 0.0], rpy_deg: [0, 0, -20]}}\n"
-        "hardware: {status_age_limit: 1.0, gripper_status_age_limit: 1.0, camera_age_limit: 1.0}\n")
+        f"hardware: {{time_scale: {TIME_SCALE}}}\n")  # the real limits, in rehearsal seconds
     out = tmp_path / "console.json"
     python = sys.executable
     script = (f"{NAMESPACE_SETUP} && "

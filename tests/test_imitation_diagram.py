@@ -137,3 +137,33 @@ def test_a_question_left_unanswered_does_not_make_the_next_request_said_twice(tm
         assert row.success and row.acted_on == "pick small box" and row.notes == [], row.as_dict()
     supervisor = sim.built.supervisor
     assert supervisor.state(supervisor.GetMyContextFromRoot(session.root)).queue == ()
+
+
+TALL_BOTTLE_SDF = """<?xml version="1.0"?>
+<sdf version="1.7"><model name="tall_bottle"><link name="body">
+  <inertial><pose>0 0 0.14 0 0 0</pose><mass>0.3</mass>
+    <inertia><ixx>0.002</ixx><iyy>0.002</iyy><izz>0.00005</izz><ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia></inertial>
+  <visual name="v"><pose>0 0 0.14 0 0 0</pose><geometry><cylinder><radius>0.018</radius><length>0.28</length></cylinder>
+    </geometry><material><diffuse>0.2 0.5 0.8 1</diffuse></material></visual>
+  <collision name="c"><pose>0 0 0.14 0 0 0</pose><geometry><cylinder><radius>0.018</radius><length>0.28</length>
+    </cylinder></geometry></collision>
+</link></model></sdf>
+"""
+
+
+@pytest.mark.slow
+def test_the_person_shows_a_pinch_in_view_on_a_tall_narrow_model_without_a_card(tmp_path):
+    # its top comes within the gripper's reach of the camera, and a pinch near it puts the hand
+    # out of view: the person sees the object (its true bounding box, not the robot's depth
+    # cut) and pinches lower, from a side where the wrist camera sees the whole hand
+    model = tmp_path / "tall_bottle" / "tall_bottle.sdf"
+    model.parent.mkdir()
+    model.write_text(TALL_BOTTLE_SDF)
+    built, person, session, store = _session(tmp_path, "text", objects=(str(model),), session=SessionConfig(attempts=1))
+    (instance,) = built.station.objects
+    session.arrange(person.teach_layout(instance, np.random.default_rng(0)))
+    row = session.learn(instance)
+    assert row.harness_error == "", row.harness_error  # the hand was in view
+    assert row.success, row.message
+    pinch = session.demonstrated[instance]
+    assert 0.05 < pinch.centre_O[2] < 0.23  # below the top, on the bottle

@@ -139,7 +139,7 @@ def _station(json_path: Path, *extra: str) -> dict:
 
 
 def _without_timings(result: dict) -> dict:
-    drop = {"machine", "workers", "cluster"}
+    drop = {"run", "workers", "cluster"}  # the run record: command line, timings and load differ
     out = {k: v for k, v in result.items() if k not in drop}
     out["panda"] = {k: v for k, v in out["panda"].items() if not k.startswith("real_time_factor")}
     return out

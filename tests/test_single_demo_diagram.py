@@ -170,11 +170,19 @@ def test_one_diagram_demonstrates_trains_in_the_background_and_grasps_twice():
 @pytest.mark.slow
 def test_the_same_diagram_on_the_hardware_station_demonstrates_through_hwsim_over_lcm():
     """A rehearsal: the single-demo diagram built with hardware=True drives hwsim over an
-    in-process LCM bus; the operator's demonstration lifts the object in hwsim's world."""
+    in-process LCM bus; the operator's demonstration lifts the object in hwsim's world. Both
+    run on the simulation clock, so the scenario's real limits hold (50 ms status, 0.1 s
+    expiry, 0.5 s camera) however slowly this machine runs the one process."""
+    from graspdiagram.station.hardware.clock import SimulationClock
+
+    limits = ("status_age_limit", "gripper_status_age_limit", "camera_age_limit", "command_expiry")
     scenario = Scenario(arm="panda", objects=[ObjectPlacement("small_box", pose=Pose([0.49, 0.0, 0.0], [0, 0, 0]))])
     rehearsal = build_rehearsal(scenario, "small_box")
     built = rehearsal.built
     assert type(built.station).__name__ == "HardwareStation"
+    assert isinstance(built.station.clock, SimulationClock)
+    real, used = scenario.hardware, built.station.scenario.hardware
+    assert [getattr(used, f) for f in limits] == [getattr(real, f) for f in limits]  # not relaxed
     runner = rehearsal.runner(scenario)
     demo = runner.demonstrate("small_box", train=False)
     assert runner.fault == ""

@@ -11,7 +11,7 @@ card: `--split train` of their training render is the validation slots' classes 
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -93,4 +93,4 @@ def run_colour_bench(data_root: Path, cfg: ColourBenchConfig, progress: bool = T
         accuracy[name] = float(np.mean(per_round))
     return {"set": bench_set.as_json(), "data": str(data_root), "split": cfg.split, "classes": len(classes), "images": int(len(labels)),
             "ways": cfg.ways, "queries": int(sum(len(r.queries) for r in rounds)),
-            "accuracy_colour_only": accuracy, "config": asdict(cfg)}
+            "accuracy_colour_only": accuracy}

@@ -18,9 +18,8 @@ from __future__ import annotations
 
 import functools
 import json
-import platform
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -224,9 +223,6 @@ def run_bench(data_root: Path, weights_dir: Path | None, cfg: BenchConfig, progr
     }
     result.update(time_matcher(matcher, classes, cfg))
     result.update(pool.describe())
-    result["config"] = asdict(cfg)
-    result["environment"] = {"torch": torch.__version__, "threads": cfg.threads,
-                             "cpu": platform.processor() or platform.machine()}
     return result
 
 

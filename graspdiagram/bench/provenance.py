@@ -1,7 +1,7 @@
 """How to get a bench's result again: the code (git commit, and whether the tree was dirty), the
 command line, the full configuration that ran (every dataclass config as a dict, the scenario
-as YAML with its hash and file), and the machine (CPU model, cores, load average at the start
-and the end). Every bench's JSON carries it under "run"."""
+as YAML with its hash and file), the main libraries' versions, and the machine (CPU model,
+cores, load average at the start and the end). Every bench's JSON carries it under "run"."""
 
 from __future__ import annotations
 
@@ -44,6 +44,17 @@ def code_version() -> dict:
     commit = _git("rev-parse", "HEAD")
     status = _git("status", "--porcelain", "--untracked-files=no") if commit else None
     return {"commit": commit, "dirty": bool(status) if status is not None else None, "package_version": package}
+
+
+def libraries() -> dict:
+    """Versions of the libraries whose numbers a result depends on most (simulation, networks)."""
+    out = {}
+    for name in ("drake", "torch", "numpy"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = None
+    return out
 
 
 def cpu_model() -> str:
@@ -103,6 +114,7 @@ class RunRecord:
             "command": self.argv,
             "config": as_plain(config or {}),
             "scenario": scenario_record(scenario, scenario_file) if scenario is not None else None,
+            "libraries": libraries(),
             "machine": {
                 "cpu_model": cpu_model(), "cores": os.cpu_count(), "platform": platform.platform(),
                 "python": platform.python_version(), "torch_threads": torch.get_num_threads(),

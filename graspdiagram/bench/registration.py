@@ -24,7 +24,7 @@ import math
 import os
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -32,11 +32,11 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from tqdm import tqdm
 
 from graspdiagram.atomic import replacing
-from graspdiagram.bench.common import machine_info, median
+from graspdiagram.bench.common import median
 from graspdiagram.bench.sets import Chosen, registration_sets
 from graspdiagram.language.semantic import SentenceEncoder
 from graspdiagram.perception.hands.mediapipe_tracker import MediaPipeHandTracker
-from graspdiagram.perception.segmentation.tabletop import TabletopSegmenter
+from graspdiagram.perception.segmentation.tabletop import TabletopConfig, TabletopSegmenter
 from graspdiagram.registration.grasp_from_hand import object_frame, pinch_frame, transfer_grasp
 from graspdiagram.registration.register import register_object, segment_points_W
 from graspdiagram.simulated.demonstration import random_demonstration
@@ -63,6 +63,7 @@ class RegistrationBenchConfig:
     scenes: int = 50
     random_urdf_scenes: int = 0
     min_visible_px: int = 150  # objects with fewer visible pixels are not scored
+    segmenter: TabletopConfig = field(default_factory=TabletopConfig)  # registration's and the IoU scenes'
 
 
 def bench_registration(cfg: RegistrationBenchConfig, chosen: Chosen, progress: bool = True) -> dict:
@@ -72,7 +73,7 @@ def bench_registration(cfg: RegistrationBenchConfig, chosen: Chosen, progress: b
     # wait on each other (measured 0.3-1 s per name under load).
     encoder = SentenceEncoder(threads=1)
     load_before = os.getloadavg()
-    segmenter = TabletopSegmenter()
+    segmenter = TabletopSegmenter(cfg.segmenter)
     mediapipe = MediaPipeHandTracker()
     t = time.perf_counter()
     encoder.encode(["warm up"])
@@ -134,15 +135,13 @@ def bench_registration(cfg: RegistrationBenchConfig, chosen: Chosen, progress: b
     return {
         "benchmark": "registration",
         "set": chosen.set.as_json(),
-        "machine": machine_info(),
-        "config": {**cfg.__dict__, "first_seed": chosen.seeds.start},
         "registration": registration,
         "segmentation": segmentation,
     }
 
 
 def segmentation_iou(cfg: RegistrationBenchConfig, first_seed: int, progress: bool = True) -> dict:
-    segmenter = TabletopSegmenter()
+    segmenter = TabletopSegmenter(cfg.segmenter)
     out = {}
     sets = [("shipped_objects", object_names(), cfg.scenes, None)]
     if cfg.random_urdf_scenes:

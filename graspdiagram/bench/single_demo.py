@@ -24,7 +24,7 @@ import enum
 import numpy as np
 import torch
 
-from graspdiagram.bench.common import machine_info, median
+from graspdiagram.bench.common import grip_errors, grip_summary, median
 from graspdiagram.bench.sets import Chosen, grasp_sets
 from graspdiagram.hwsim.process import hwsim_process, rehearsal_scenario
 from graspdiagram.learning.grasp_train import TrainConfig
@@ -87,8 +87,9 @@ def _run_object(runner: SingleDemoRunner, name: str, config: SingleDemoConfig, t
     for i, x, y, turn in trials:
         pose = Pose([x, y, 0.0], [0.0, 0.0, DEMO_POSE.rpy_deg[2] + turn])
         attempt = runner.attempt(name, pose.to_rigid_transform())
-        rows.append({"trial": i, "object": name, "x": x, "y": y, "turn_deg": turn, **attempt.as_dict(),
-                     "frame_ms_median": median(attempt.frame_ms)})
+        judged = attempt.as_dict()
+        rows.append({"trial": i, "object": name, "x": x, "y": y, "turn_deg": turn, **judged, **grip_errors(judged),
+                     "frame_ms_median": median(attempt.robot.frame_ms)})
     return {"training": info, "rows": rows}
 
 
@@ -100,13 +101,23 @@ class BenchStation(enum.Enum):
     HWSIM_PROCESS = "hardware station against hwsim in another process over LCM"
 
 
-def bench_single_demo(base: Scenario, trials: int, chosen: Chosen, iterations: int = 2000,
+def bench_config(iterations: int = 2000, pool: Pool | None = None) -> SingleDemoConfig:
+    """What bench single-demo runs with: `iterations` from scratch (half after a Reptile
+    initialisation); on Ray each job trains with its task's CPUs as torch threads."""
+    train, reptile = TrainConfig(iterations=iterations), ReptileConfig()
+    if pool is not None and pool.kind != IN_PROCESS:
+        threads = Resources().threads
+        train, reptile = dataclasses.replace(train, threads=threads), dataclasses.replace(reptile, threads=threads)
+    return SingleDemoConfig(train=train, reptile=reptile)
+
+
+def bench_single_demo(base: Scenario, trials: int, chosen: Chosen, config: SingleDemoConfig | None = None,
                       progress: bool = True, pool: Pool | None = None,
                       station: BenchStation = BenchStation.SIMULATED) -> dict:
     """Object k trains with seed chosen.seeds[k]; the trial placements draw from chosen.seeds[0].
-    `base` gives the arm, table and Drake configs; its objects are replaced. The
-    demonstrations and the objects' diagrams are `pool`'s jobs (default: in-process); on Ray
-    each job trains with its task's CPUs as torch threads. `station`: each object's diagram runs
+    `base` gives the arm, table and Drake configs; its objects are replaced. `config`: the
+    training's and the servo's (default: bench_config's for `pool`). The demonstrations and the
+    objects' diagrams are `pool`'s jobs (default: in-process). `station`: each object's diagram runs
     on the simulated station, or on the hardware station against hwsim over an in-process bus
     (memq) or in another process on the scenario's bus (the demonstrations for the other
     objects' training stay simulated)."""
@@ -114,11 +125,7 @@ def bench_single_demo(base: Scenario, trials: int, chosen: Chosen, iterations: i
     arm = base.arm
     objects, seed = list(chosen.objects), chosen.seeds.start
     torch.set_num_threads(2)
-    train, reptile = TrainConfig(iterations=iterations), ReptileConfig()
-    if pool.kind != IN_PROCESS:
-        threads = Resources().threads
-        train, reptile = dataclasses.replace(train, threads=threads), dataclasses.replace(reptile, threads=threads)
-    config = SingleDemoConfig(train=train, reptile=reptile)
+    config = config or bench_config(pool=pool)
     demos = pool.map(demonstrate, [Job(f"demo-{k:03d}", (name,)) for k, name in enumerate(objects)],
                      shared=(base, config), desc=f"{arm}: demonstrate", progress=progress)
     rng = np.random.default_rng(seed)
@@ -144,12 +151,12 @@ def bench_single_demo(base: Scenario, trials: int, chosen: Chosen, iterations: i
         "set": chosen.set.as_json(),
         "arm": arm,
         "station": station.value,
-        "machine": machine_info(),
         "seed": seed,
         "objects": objects,
         "trials": trials,
         "successes": successes,
         "success_rate": successes / max(trials, 1),
+        **grip_summary(rows),
         "train_seconds_median": median(o["train_seconds"] for o in per_object),
         "train_seconds_median_reptile": median(o["train_seconds"] for o in per_object if o["init"] == "reptile"),
         # What a user waits for when the Reptile initialisation is learned right before training

@@ -11,7 +11,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
 from tqdm import tqdm
 
-from graspdiagram.bench.common import machine_info, median
+from graspdiagram.bench.common import grip_errors, grip_summary, median
 from graspdiagram.bench.sets import Chosen, grasp_sets
 from graspdiagram.control.scripted_pick import run_scripted_pick
 from graspdiagram.control.waypoints import Waypoint, WaypointPlayer
@@ -54,8 +54,8 @@ def grasp_trial(base: Scenario, arm: str, name: str, seed: int) -> dict:
     """One scripted pick of `name` at the random placement of `seed` (a job: its row)."""
     scenario = without_cameras(dataclasses.replace(
         base, arm=arm, objects=[ObjectPlacement(name)], placement=RandomPlacement(seed=seed)))
-    result = run_scripted_pick(scenario, name)
-    return {"seed": seed, "object": name, **result.outcome.as_dict()}
+    outcome = run_scripted_pick(scenario, name).outcome.as_dict()
+    return {"seed": seed, "object": name, **outcome, **grip_errors(outcome)}
 
 
 def grasp_jobs(arm: str, trials: int, chosen: Chosen) -> list[Job]:
@@ -67,7 +67,7 @@ def grasp_jobs(arm: str, trials: int, chosen: Chosen) -> list[Job]:
 def grasp_summary(rows: list[dict]) -> dict:
     successes = sum(r["success"] for r in rows)
     return {"grasp_trials": len(rows), "grasp_successes": successes, "grasp_success_rate": successes / max(len(rows), 1),
-            "grasp_position_error_median": median(r["position_error"] for r in rows), "grasp_rows": rows}
+            **grip_summary(rows), "grasp_rows": rows}
 
 
 def bench_station(base: Scenario, arms: list[str], chosen: Chosen, runs: int = 3, sim_seconds: float = 4.0,
@@ -77,7 +77,7 @@ def bench_station(base: Scenario, arms: list[str], chosen: Chosen, runs: int = 3
     `pool`'s jobs (default: in-process)."""
     pool = pool or in_process()
     wrist = base.wrist_camera
-    out = {"set": chosen.set.as_json(), "machine": machine_info(), "sim_seconds_per_run": sim_seconds,
+    out = {"set": chosen.set.as_json(), "sim_seconds_per_run": sim_seconds,
            "runs": runs, "camera": {"width": wrist.width, "height": wrist.height, "fps": wrist.fps} if wrist else None,
            "objects": list(chosen.objects), "seeds": [chosen.seeds.start, chosen.seeds.stop - 1]}
     for arm in arms:

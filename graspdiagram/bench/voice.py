@@ -355,7 +355,6 @@ def summarize(config: VoiceBenchConfig, rows: list[dict], recognizer_name: str) 
     return {
         "set": bench_set(config).as_json(),
         "recognizer": recognizer_name,
-        "config": {k: v for k, v in asdict(config).items() if k != "extra"},
         **_rates(rows),
         "accuracy_by_intent": {i: _ratio(sum(r["right"] for r in rows if r["intent"] == i),
                                          sum(r["intent"] == i for r in rows)) for i in ("pick", "learn")},

@@ -203,6 +203,9 @@ def _test_held_out(data: Path, weights: Path, n_test: int) -> dict:
 
 
 def _bench_cpcvv(args) -> int:
+    from graspdiagram.bench.provenance import RunRecord
+
+    record = RunRecord()
     check_range("ways", args.ways, 2)
     check_range("episodes", args.episodes, 0)
     from graspdiagram.bench.cpcvv import BenchConfig, cpcvv_set, run_bench
@@ -215,7 +218,7 @@ def _bench_cpcvv(args) -> int:
                       include_training_classes=args.all_classes)
     with open_pool(scaleout) as pool:
         result = run_bench(args.data, args.weights, cfg, pool=pool)
-    result["command"] = _bench_command(args)
+    result["run"] = record.finish({"bench": cfg, "data": args.data, "weights": args.weights})
     summary = {k: result.get(k) for k in ("classes", "queries", "ways", "accuracy_single",
                                       "accuracy_soft", "accuracy_hard", "ms_per_query", "ms_match_10x15")}
     out.say(json.dumps(summary, indent=1))
@@ -224,14 +227,17 @@ def _bench_cpcvv(args) -> int:
 
 
 def _bench_colour(args) -> int:
+    from graspdiagram.bench.provenance import RunRecord
+
+    record = RunRecord()
     check_range("ways", args.ways, 2)
     from graspdiagram.bench.colour import ColourBenchConfig, colour_set, run_colour_bench
 
     out = Output(args.json)
     out.say(colour_set(args.data, args.split).announce())
-    result = run_colour_bench(args.data, ColourBenchConfig(ways=args.ways, seed=args.seed, split=args.split))
-    result["command"] = (f"graspdiagram bench colour --data {args.data} --ways {args.ways} "
-                         f"--split {args.split} --seed {args.seed} --json {args.json}")
+    cfg = ColourBenchConfig(ways=args.ways, seed=args.seed, split=args.split)
+    result = run_colour_bench(args.data, cfg)
+    result["run"] = record.finish({"bench": cfg, "data": args.data})
     out.say(json.dumps(result["accuracy_colour_only"], indent=1))
     out.write(result)
     return 0
@@ -254,16 +260,4 @@ def _train_command(args) -> str:
         parts.append("--half")
     if args.quick:
         parts.append("--quick")
-    return " ".join(parts)
-
-
-def _bench_command(args) -> str:
-    parts = ["graspdiagram bench cpcvv", f"--data {args.data}", f"--ways {args.ways}",
-             f"--json {args.json}", f"--seed {args.seed}"]
-    if args.weights:
-        parts.append(f"--weights {args.weights}")
-    if args.episodes:
-        parts.append(f"--episodes {args.episodes}")
-    if args.all_classes:
-        parts.append("--all-classes")
     return " ".join(parts)

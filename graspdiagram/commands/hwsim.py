@@ -1,4 +1,5 @@
-"""`graspdiagram hwsim`: the hardware-simulating peer, paced to the wall clock."""
+"""`graspdiagram hwsim`: the hardware-simulating peer, paced to the wall clock (at the scenario's
+hardware.time_scale: 1.0 is real time, less slows a rehearsal down)."""
 
 from __future__ import annotations
 
@@ -33,7 +34,9 @@ def run_hwsim(args) -> int:
     from graspdiagram.hwsim.peer import HwSim
     from graspdiagram.hwsim.process import stop_when_ended
     from graspdiagram.hwsim.world import WORLD_SET_CHANNEL, WORLD_STATE_CHANNEL
+    from graspdiagram.errors import ScenarioError
     from graspdiagram.scenario import load_scenario
+    from graspdiagram.station.hardware.clock import WALL
 
     if args.duration is not None:
         check_range("duration", args.duration, 0, low_open=True)
@@ -43,6 +46,10 @@ def run_hwsim(args) -> int:
         scenario = dataclasses.replace(scenario, arm=args.arm)
     if args.lcm_url is not None:
         scenario = dataclasses.replace(scenario, hardware=dataclasses.replace(scenario.hardware, lcm_url=args.lcm_url))
+    hardware = scenario.hardware
+    if hardware.clock != WALL:  # the other process cannot read this one's simulated time
+        raise ScenarioError(f"hardware.clock: {hardware.clock} is for hwsim and the station in one simulator",
+                            f"run graspdiagram hwsim with hardware.clock: {WALL} (slow it with hardware.time_scale)")
     peer = HwSim(scenario)
     channels = peer.channels
     out.say(f"hwsim {scenario.arm}: commands on {channels.arm_command}, {channels.gripper_command}; status on "
@@ -57,13 +64,25 @@ def run_hwsim(args) -> int:
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     if args.parent_pid is not None:
         stop_when_ended(args.parent_pid)
+    started = []
+
+    def between(context):
+        peer.world_server.apply(context)
+        if not started:  # after the first step: what a rehearsal (or a test) may wait for
+            started.append(context.get_time())
+            out.say(f"hwsim running at {hardware.time_scale:.2f}x real time")
+
     report = run_paced(simulator, args.duration if args.duration is not None else float("inf"),
-                       report=lambda line: print(line, file=sys.stderr), between=peer.world_server.apply)
+                       report=lambda line: print(line, file=sys.stderr), between=between, rate=hardware.time_scale)
     t = simulator.get_context().get_time()
-    summary = {"arm": scenario.arm, "simulated_s": t, "wall_s": report.wall_s,
+    summary = {"arm": scenario.arm, "simulated_s": t, "wall_s": report.wall_s, "time_scale": report.rate,
                "realtime_factor": report.realtime_factor, "interrupted": report.interrupted,
-               "windows_behind": [list(w) for w in report.windows_behind]}
-    out.say(f"hwsim ran {t:.1f} s at {report.realtime_factor:.2f}x real time, "
-            f"{len(report.windows_behind)} one-second windows below {BEHIND:.2f}x")
+               "windows_behind": [list(w) for w in report.windows_behind],
+               # the rules it ran by (a bench records them): the limits, relaxed or real
+               "limits": {name: getattr(hardware, name) for name in (
+                   "command_expiry", "status_age_limit", "gripper_status_age_limit", "camera_age_limit",
+                   "rehearsal_age_floor")}}
+    out.say(f"hwsim ran {t:.1f} s at {report.realtime_factor:.2f}x real time (target {report.rate:.2f}x), "
+            f"{len(report.windows_behind)} one-second (simulated) windows below {BEHIND:.2f} of it")
     out.write(summary)
     return 0

@@ -59,17 +59,21 @@ def register(sub, bench_sub) -> None:
     bench.set_defaults(func=run_bench_imitation)
 
 
-def _user_models(folder: Path) -> list[str]:
-    from graspdiagram.data.model_files import DESCRIBED_SUFFIXES, discover_models
-    from graspdiagram.simulated.scenes import renderable_random_urdf
+def _user_models(folder: Path, out: Output) -> list[str]:
+    """Quiet, loadable copies (graspdiagram.data.model_prep) of the models in `folder`; each
+    that needed changes gets one warning line, instead of the renderer's pages about it."""
+    from graspdiagram.data.model_files import discover_models
+    from graspdiagram.data.model_prep import prepare_model
 
-    found = [str(m.path) for m in discover_models(folder) if m.path.suffix.lower() in DESCRIBED_SUFFIXES]
-    # the renderer refuses OBJ meshes without normals (pybullet's random_urdfs have none)
-    return [renderable_random_urdf(p) if p.endswith(".urdf") else p for p in found]
+    prepared = [prepare_model(m.path, m.name) for m in discover_models(folder)]
+    for model in prepared:
+        if model.warning():
+            out.say(model.warning())
+    return [str(m.path) for m in prepared]
 
 
 def _chosen(args):
-    user = _user_models(args.models) if args.models is not None else None
+    user = _user_models(args.models, Output(args.json)) if args.models is not None else None
     return choose_set(imitation_sets(), args.set, args.seed, args.trials, user_objects=user)
 
 
@@ -78,7 +82,7 @@ def _distractors(args) -> tuple[str, ...]:
     evaluation set the development set's objects (never the other way: a development run must
     not see evaluation objects)."""
     if args.distractors is not None:
-        return tuple(_user_models(args.distractors))
+        return tuple(_user_models(args.distractors, Output(args.json)))
     if args.set == "eval" and args.models is None:
         return imitation_sets()["dev"].objects
     return ()

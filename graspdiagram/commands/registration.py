@@ -309,6 +309,7 @@ def _sim_inputs(args) -> dict:
 
 
 def _bench(args) -> int:
+    from graspdiagram.bench.provenance import RunRecord
     from graspdiagram.bench.registration import (
         RANDOM_URDF_SCENES,
         REGISTRATION_SETS,
@@ -317,6 +318,7 @@ def _bench(args) -> int:
         plot_segmentation,
     )
 
+    record = RunRecord()
     check_range("registrations", args.registrations, 1)
     check_range("scenes", args.scenes, 1)
     urdf_scenes = RANDOM_URDF_SCENES[args.set] if args.random_urdf_scenes is None else args.random_urdf_scenes
@@ -331,6 +333,7 @@ def _bench(args) -> int:
     out = Output(args.json)
     out.say(chosen.set.announce())
     payload = bench_registration(cfg, chosen)
+    payload["run"] = record.finish({"bench": cfg, "first_seed": chosen.seeds.start})
     reg, seg = payload["registration"], payload["segmentation"]
     out.say(f"registration (the simulator's true hand landmarks): {reg['succeeded']}/{reg['n']} ok, "
             f"median {reg['median_s']:.3f} s "

@@ -102,10 +102,13 @@ def run_demo(args) -> int:
 
 
 def run_bench(args) -> int:
+    from graspdiagram.bench.provenance import RunRecord
+
+    record = RunRecord()
     check_range("trials", args.trials, 1)
     check_range("iterations", args.iterations, 1)
     from graspdiagram.bench.sets import choose_set
-    from graspdiagram.bench.single_demo import GRASP_SETS, BenchStation, bench_single_demo
+    from graspdiagram.bench.single_demo import GRASP_SETS, BenchStation, bench_config, bench_single_demo
     from graspdiagram.scaleout import open_pool
     from graspdiagram.scenario import scenario_from
 
@@ -114,10 +117,14 @@ def run_bench(args) -> int:
     out = Output(args.json)
     scaleout = scaleout_from(args, out)
     out.say(chosen.set.announce())
+    base = scenario_from(args.scenario, args.arm)
+    station = (BenchStation.HWSIM_PROCESS if args.hwsim_process else
+               BenchStation.REHEARSAL if args.rehearse else BenchStation.SIMULATED)
     with open_pool(scaleout) as pool:
-        result = bench_single_demo(scenario_from(args.scenario, args.arm), args.trials, chosen, args.iterations,
-                                   pool=pool, station=(BenchStation.HWSIM_PROCESS if args.hwsim_process else
-                                                       BenchStation.REHEARSAL if args.rehearse else BenchStation.SIMULATED))
+        config = bench_config(args.iterations, pool)
+        result = bench_single_demo(base, args.trials, chosen, config, pool=pool, station=station)
+        result["run"] = record.finish({"single_demo": config, "trials": args.trials, "first_seed": chosen.seeds.start,
+                                       "objects": chosen.objects, "station": station}, base, args.scenario)
         _say_bench(out, args.arm, result)
         out.write(result)
     return 0
@@ -132,10 +139,19 @@ def _say_bench(out: Output, arm: str, result: dict) -> None:
 
 
 def run_curves(args) -> int:
+    from graspdiagram.bench.provenance import RunRecord
+
+    record = RunRecord()
     check_range("seeds", args.seeds, 1)
     check_range("iterations", args.iterations, 50)  # the curves are sampled every 50 batches
     from graspdiagram.bench.sets import choose_set
-    from graspdiagram.bench.single_demo_training import GRASP_SETS, bench_training_curves, plot_curves, set_objects
+    from graspdiagram.bench.single_demo_training import (
+        GRASP_SETS,
+        bench_training_curves,
+        curves_config,
+        plot_curves,
+        set_objects,
+    )
     from graspdiagram.scenario import scenario_from
 
     default = set_objects(args.set)
@@ -145,7 +161,10 @@ def run_curves(args) -> int:
     chosen = choose_set(GRASP_SETS, args.set, args.seed, args.seeds, user, set_objects=default)
     out = Output(args.json)
     out.say(chosen.set.announce())
-    result = bench_training_curves(scenario_from(args.scenario, args.arm), chosen, args.iterations)
+    base, config = scenario_from(args.scenario, args.arm), curves_config(args.iterations)
+    result = bench_training_curves(base, chosen, config)
+    result["run"] = record.finish({"curves": config, "seeds": [chosen.seeds.start, chosen.seeds.stop - 1],
+                                   "objects": chosen.objects}, base, args.scenario)
     for name, curve in result["curves"].items():
         out.say(f"{name:8s} final validation accuracy {curve['accuracy_mean'][-1]:.3f}")
     plot = args.plot or out.beside(".png")

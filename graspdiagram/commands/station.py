@@ -112,6 +112,9 @@ def run_sim(args) -> int:
 
 
 def run_bench(args) -> int:
+    from graspdiagram.bench.provenance import RunRecord
+
+    record = RunRecord()
     check_range("runs", args.runs, 1)
     check_range("seconds", args.seconds, 0, low_open=True)
     check_range("grasp-trials", args.grasp_trials, 0)
@@ -127,6 +130,9 @@ def run_bench(args) -> int:
     base = scenario_from(args.scenario)
     with open_pool(scaleout) as pool:
         result = bench_station(base, args.arms, chosen, args.runs, args.seconds, args.grasp_trials, pool)
+        result["run"] = record.finish({"arms": args.arms, "runs": args.runs, "sim_seconds": args.seconds,
+                                       "grasp_trials": args.grasp_trials, "first_seed": chosen.seeds.start,
+                                       "objects": chosen.objects}, base, args.scenario)
         _say_station(out, args.arms, result)
         out.write(result)
     return 0

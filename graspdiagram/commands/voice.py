@@ -13,7 +13,6 @@ Heavy imports (faster_whisper, torch) happen inside the functions: `--help` stay
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 from graspdiagram.bench.voice import SETS
@@ -158,9 +157,13 @@ def _snr(value: str) -> float | None:
 
 
 def run_bench_voice(args: argparse.Namespace) -> int:
+    import subprocess
+
+    from graspdiagram.bench.provenance import RunRecord
     from graspdiagram.bench.voice import bench_set, format_table, run_voice_bench, set_config
     from graspdiagram.language.espeak import espeak_path
 
+    record = RunRecord()
     if espeak_path() is None:
         raise AudioError("espeak-ng is not installed; the voice benchmark synthesises its commands with it",
                          "apt-get install espeak-ng (make system-deps)")
@@ -179,8 +182,9 @@ def run_bench_voice(args: argparse.Namespace) -> int:
     out = Output(args.json)
     out.say(bench_set(config).announce())
     report = run_voice_bench(config, progress=sys.stderr.isatty())
-    report["load_average"] = os.getloadavg()
-    report["cpu_count"] = os.cpu_count()
+    # the commands' audio is espeak-ng's: another version speaks them otherwise
+    espeak = subprocess.run([espeak_path(), "--version"], capture_output=True, text=True).stdout
+    report["run"] = record.finish({"bench": config, "espeak_ng": espeak.split("  Data at")[0].strip()})
     out.say(format_table(report))
     out.write(report)
     return 0

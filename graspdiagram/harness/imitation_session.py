@@ -23,9 +23,8 @@ import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from pydrake.math import RigidTransform
 
-from graspdiagram.errors import GraspDiagramError
+from graspdiagram.errors import GraspDiagramError, PerceptionError
 from graspdiagram.geometry import inverse
 from graspdiagram.harness.timing import ModelTimers
 from graspdiagram.harness.world import SimulatedWorld, World
@@ -130,8 +129,8 @@ class ImitationSession:
         self.world = world or SimulatedWorld(built.station, person)
         self.timers = timers
         self.simulator = make_simulator(built.diagram, scenario, watched=watched)
-        if self.world.paced:
-            self.simulator.set_target_realtime_rate(1.0)
+        if self.world.paced:  # at the scenario's rate: hwsim's, and 1.0 with a real arm
+            self.simulator.set_target_realtime_rate(scenario.hardware.time_scale)
         self.root = self.simulator.get_mutable_context()
         self.station = built.station
         self.on_step = on_step  # called with the session after every step (e.g. meshcat text)
@@ -268,7 +267,7 @@ class _Run:
         self.X_WO_before = world.object_pose(session.root, instance) if self.truth and instance else None
         self.grasped_at: float | None = None
         self.outcome_at: float | None = None
-        self.X_WG_held: RigidTransform | None = None
+        self.X_OG_held: np.ndarray | None = None  # the robot's hand in the object's true frame, when it holds
 
     def _heights(self) -> dict[str, float]:
         world, root = self.session.world, self.session.root
@@ -319,7 +318,11 @@ class _Run:
 
     def _pinch(self) -> None:
         s, row = self.session, self.row
-        pose_target = s.world.pinch(s.root, self.instance, s.station.camera_intrinsics)
+        try:
+            pose_target = s.world.pinch(s.root, self.instance, s.station.camera_intrinsics)
+        except PerceptionError as err:  # the simulated person could not plan a pinch
+            row.harness_error = f"the simulated person could not pinch {self.instance!r}: {err.problem}"
+            return
         if pose_target is None or self.X_WO_before is None:
             return
         _, target = pose_target
@@ -352,9 +355,12 @@ class _Run:
             row.notes.append(current.message)
             return None
         self.outcome_at = s.time
-        if current.result is Result.DONE and request.intent == "pick":
-            # where the robot reports its hand (on hardware: from the measured joints)
-            self.X_WG_held = s.station.GetOutputPort(ports.EE_POSE).Eval(s._station_context())
+        if current.result is Result.DONE and request.intent == "pick" and self.truth and self.instance:
+            # where the robot reports its hand (on hardware: from the measured joints), in the
+            # held object's true frame at this moment
+            X_WG = s.station.GetOutputPort(ports.EE_POSE).Eval(s._station_context())
+            X_WO = s.world.object_pose(s.root, self.instance)
+            self.X_OG_held = X_WO.inverse().multiply(X_WG).GetAsMatrix4()
         return current
 
     def finish(self, outcome: Outcome | None) -> None:
@@ -410,10 +416,8 @@ class _Run:
         s, row = self.session, self.row
         errors = (None, None)
         pinch = s.demonstrated.get(self.instance) if self.instance else None
-        if self.X_WG_held is not None and pinch is not None and self.instance:
-            X_WO = s.world.object_pose(s.root, self.instance)
-            X_OG = X_WO.inverse().multiply(self.X_WG_held).GetAsMatrix4()
-            errors = pinch_error(X_OG, pinch.centre_O, pinch.axis_O)
+        if self.X_OG_held is not None and pinch is not None:
+            errors = pinch_error(self.X_OG_held, pinch.centre_O, pinch.axis_O)
         verdict = judge_pick(self.samples, errors=errors)
         row.picked, row.judge = verdict.picked, verdict.reason
         if verdict.picked == self.instance and verdict.success:

@@ -2,12 +2,15 @@
 (make_station(hardware=True)) and graspdiagram hwsim share an in-process LCM bus (memq), so the
 diagram drives the simulated arm through the messages, stamps, expiry and freshness checks it
 would use with a real arm, while the runner moves the object in hwsim's world and judges the
-attempts on hwsim's station (the hardware diagram never sees it). In two processes: the same
-hardware diagram on the scenario's real bus, hwsim in its own process, the object moved and
-judged over hwsim's world channel (hwsim/world.py)."""
+attempts on hwsim's station (the hardware diagram never sees it). Both run on the simulation
+clock (station/hardware/clock.py), so the real limits hold however slowly the one process runs.
+In two processes: the same hardware diagram on the scenario's real bus, hwsim in its own
+process, on the wall clock at the scenario's hardware.time_scale, the object moved and judged
+over hwsim's world channel (hwsim/world.py)."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 from pydrake.lcm import DrakeLcm
@@ -23,6 +26,7 @@ from graspdiagram.harness.single_demo_runner import RunnerConfig, SingleDemoRunn
 from graspdiagram.harness.world import HwsimProcessWorld, SimulatedWorld, World
 from graspdiagram.single_demo.trainer import BackgroundTrainer
 from graspdiagram.station.hardware.bus import make_lcm
+from graspdiagram.station.hardware.clock import SIMULATION
 
 
 @dataclass
@@ -39,12 +43,19 @@ class Rehearsal:
         return SingleDemoRunner(self.built, scenario, config, watched=watched, world=self.world, diagram=self.diagram)
 
 
+def one_process_scenario(scenario: Scenario) -> Scenario:
+    """The scenario on the simulation clock: stamps and freshness in simulated seconds, shared
+    by hwsim and the hardware diagram in one simulator (time_scale means nothing there)."""
+    return dataclasses.replace(scenario, hardware=dataclasses.replace(scenario.hardware, clock=SIMULATION,
+                                                                      time_scale=1.0))
+
+
 def build_rehearsal(scenario: Scenario, instance: str, trainer: BackgroundTrainer | None = None,
                     config: SingleDemoConfig = SingleDemoConfig()) -> Rehearsal:
     """The hardware single-demo diagram and hwsim (the scenario's arm, objects and cameras) on
-    one memq bus, in one outer diagram. The scenario's freshness limits are relaxed
-    (rehearsal_scenario)."""
-    scenario = rehearsal_scenario(scenario)
+    one memq bus, in one outer diagram, both on the simulation clock at the scenario's real
+    freshness limits."""
+    scenario = one_process_scenario(scenario)
     lcm = DrakeLcm("memq://")
     builder = DiagramBuilder()
     hwsim = builder.AddNamedSystem("hwsim", HwSim(scenario, lcm=lcm))
@@ -60,7 +71,8 @@ def build_process_rehearsal(scenario: Scenario, instance: str, trainer: Backgrou
                             meshcat=None) -> Rehearsal:
     """The hardware single-demo diagram on the scenario's bus (its hardware.lcm_url) for hwsim in
     ANOTHER process (hwsim/process.py, or one the user started with the same scenario): the
-    world is reached over hwsim's world channel. Freshness limits relaxed as above."""
+    world is reached over hwsim's world channel. The real freshness limits, unless the scenario
+    relaxes them (hardware.rehearsal_age_floor, see rehearsal_scenario)."""
     scenario = rehearsal_scenario(scenario)
     lcm = make_lcm(scenario.hardware)
     built = build_single_demo_diagram(scenario, trainer, config, meshcat=meshcat, hardware=True, lcm=lcm)

@@ -85,7 +85,7 @@ class SingleDemoRunner:
         self.world = world or SimulatedWorld(built.station)
         simulated = diagram if diagram is not None else built.diagram
         self.simulator = make_simulator(simulated, scenario, watched=watched)
-        self.realtime_rate = 1.0 if self.world.paced else self.simulator.get_target_realtime_rate()
+        self.realtime_rate = scenario.hardware.time_scale if self.world.paced else self.simulator.get_target_realtime_rate()
         self.simulator.set_target_realtime_rate(self.realtime_rate)
         self.root = self.simulator.get_mutable_context()
         self._diagram_context = (self.root if simulated is built.diagram

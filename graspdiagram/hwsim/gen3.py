@@ -1,9 +1,10 @@
 """hwsim's Gen3: the robot side of lcmt_jaco_command / lcmt_jaco_status.
 
 JacoVelocityDriver integrates the commanded joint velocities into the arm's joint target, as
-Kortex's joint speed control moves the arm; a command older than the expiry (wall clock) means
-zero velocity, and the target never leads the measured joints by more than MAX_LEAD (a blocked
-arm does not wind up). Status: lcmt_jaco_status stamped with the wall clock every plant step.
+Kortex's joint speed control moves the arm; a command older than the expiry (by hwsim's clock,
+station/hardware/clock.py) means zero velocity, and the target never leads the measured joints
+by more than MAX_LEAD (a blocked arm does not wind up). Status: lcmt_jaco_status stamped by that
+clock every plant step.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from graspdiagram.hwsim.injection import FaultInjection
 from graspdiagram.hwsim.joint_station import ARM_POSITION_COMMAND, JointStation
 from graspdiagram.station import ports
 from graspdiagram.station.hardware.bus import GatedPublisher, add_subscriber
-from graspdiagram.station.hardware.clock import wall_time, wall_utime
+from graspdiagram.station.hardware.clock import Clock
 from graspdiagram.station.hardware.gen3 import jaco_status
 
 MAX_LEAD = 0.05  # rad
@@ -34,7 +35,7 @@ class VelocityState:
 class JacoVelocityDriver(LeafSystem):
     """command (Python lcmt_jaco_command), arm_state -> the arm's joint target."""
 
-    def __init__(self, period: float, expiry: float, clock=wall_time):
+    def __init__(self, period: float, expiry: float, clock: Clock):
         super().__init__()
         self._period, self._expiry, self._clock = period, expiry, clock
         self._command = self.DeclareAbstractInputPort("command", AbstractValue.Make(lcmt_jaco_command()))
@@ -49,7 +50,7 @@ class JacoVelocityDriver(LeafSystem):
 
     def commanded_velocity(self, context) -> np.ndarray:
         message = self._command.Eval(context)
-        fresh = message.utime != 0 and abs(self._clock() - message.utime * 1e-6) <= self._expiry
+        fresh = message.utime != 0 and abs(self._clock.now(context) - message.utime * 1e-6) <= self._expiry
         if not fresh or message.num_joints != 7:
             return np.zeros(7)
         return np.asarray(message.joint_velocity, float)
@@ -82,16 +83,17 @@ class JacoStatusMessage(LeafSystem):
 
 
 def add_gen3_robot(builder: DiagramBuilder, lcm, station: JointStation, injection: FaultInjection,
-                   command_channel: str, status_channel: str, expiry: float, period: float) -> JacoVelocityDriver:
+                   command_channel: str, status_channel: str, expiry: float, period: float,
+                   clock: Clock) -> JacoVelocityDriver:
     command = add_subscriber(builder, "gen3_command_subscriber", command_channel, lcmt_jaco_command, lcm)
-    driver = builder.AddNamedSystem("gen3_velocity_driver", JacoVelocityDriver(period, expiry))
+    driver = builder.AddNamedSystem("gen3_velocity_driver", JacoVelocityDriver(period, expiry, clock))
     builder.Connect(command.get_output_port(), driver.GetInputPort("command"))
     builder.Connect(station.GetOutputPort(ports.ARM_STATE), driver.GetInputPort(ports.ARM_STATE))
     builder.Connect(driver.GetOutputPort("target"), station.GetInputPort(ARM_POSITION_COMMAND))
     status = builder.AddNamedSystem("gen3_status", JacoStatusMessage())
     builder.Connect(station.GetOutputPort(ports.ARM_STATE), status.get_input_port())
     publisher = builder.AddNamedSystem("gen3_status_publisher", GatedPublisher(
-        status_channel, lcm, period, lcmt_jaco_status(), stamp=wall_utime))
+        status_channel, lcm, period, lcmt_jaco_status(), stamp=clock))
     builder.Connect(status.get_output_port(), publisher.GetInputPort("message"))
     builder.Connect(injection.GetOutputPort("status_active"), publisher.GetInputPort("active"))
     builder.Connect(injection.GetOutputPort("status_delay"), publisher.GetInputPort("stamp_delay"))

@@ -1,5 +1,5 @@
 """hwsim's gripper: lcmt_schunk_wsg_command in (Drake's SchunkWsgCommandReceiver), the
-simulated gripper's [width, rate, force] out as lcmt_schunk_wsg_status, wall-clock stamped."""
+simulated gripper's [width, rate, force] out as lcmt_schunk_wsg_status, stamped by hwsim's clock."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from pydrake.systems.primitives import Multiplexer
 from graspdiagram.hwsim.joint_station import JointStation
 from graspdiagram.station import ports
 from graspdiagram.station.hardware.bus import GatedPublisher, add_subscriber
-from graspdiagram.station.hardware.clock import wall_utime
+from graspdiagram.station.hardware.clock import Clock
 from graspdiagram.station.hardware.gripper import DEFAULT_FORCE
 
 STATUS_PERIOD = 0.02  # s
@@ -37,7 +37,7 @@ class WsgStatusMessage(LeafSystem):
 
 
 def add_wsg_gripper_robot(builder: DiagramBuilder, lcm, station: JointStation, max_width: float,
-                          command_channel: str, status_channel: str) -> None:
+                          command_channel: str, status_channel: str, clock: Clock) -> None:
     command = add_subscriber(builder, "gripper_command_subscriber", command_channel, lcmt_schunk_wsg_command, lcm, cpp=True)
     receiver = builder.AddNamedSystem("gripper_command_receiver", SchunkWsgCommandReceiver(max_width, DEFAULT_FORCE))
     builder.Connect(command.get_output_port(), receiver.get_input_port())
@@ -48,5 +48,5 @@ def add_wsg_gripper_robot(builder: DiagramBuilder, lcm, station: JointStation, m
     status = builder.AddNamedSystem("gripper_status", WsgStatusMessage())
     builder.Connect(station.GetOutputPort(ports.GRIPPER_STATE), status.get_input_port())
     publisher = builder.AddNamedSystem("gripper_status_publisher", GatedPublisher(
-        status_channel, lcm, STATUS_PERIOD, lcmt_schunk_wsg_status(), stamp=wall_utime))
+        status_channel, lcm, STATUS_PERIOD, lcmt_schunk_wsg_status(), stamp=clock))
     builder.Connect(status.get_output_port(), publisher.GetInputPort("message"))

@@ -1,11 +1,12 @@
 """hwsim's Panda: the robot side of drake-franka-driver in position mode.
 
 Commands arrive through Drake's PandaCommandReceiver; PandaDriverRules applies the driver's
-rules before they reach the simulated arm: a command older than the expiry (by the wall clock)
-leaves the target at the last accepted one, and a command for another control mode stops the
-driver (drake-franka-driver throws, ends its control loop and publishes no more status).
-Status goes out as lcmt_panda_status stamped with the wall clock at every plant step (Drake's
-PandaStatusSender stamps the simulation time, which the station would read as stale).
+rules before they reach the simulated arm: a command older than the expiry (by hwsim's clock,
+the wall clock as the driver's, station/hardware/clock.py) leaves the target at the last
+accepted one, and a command for another control mode stops the driver (drake-franka-driver
+throws, ends its control loop and publishes no more status). Status goes out as
+lcmt_panda_status stamped by that clock at every plant step (Drake's PandaStatusSender stamps
+the bare simulation time, which the station would read as stale).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from graspdiagram.hwsim.injection import FaultInjection, Injection
 from graspdiagram.hwsim.joint_station import ARM_POSITION_COMMAND, JointStation
 from graspdiagram.station import ports
 from graspdiagram.station.hardware.bus import GatedPublisher, add_subscriber
-from graspdiagram.station.hardware.clock import wall_time, wall_utime
+from graspdiagram.station.hardware.clock import Clock
 
 log = logging.getLogger("graspdiagram.hwsim")
 
@@ -42,7 +43,7 @@ class PandaDriverRules(LeafSystem):
     """command (Python message), position (the receiver's), arm_state -> the arm's joint target;
     `running` says whether the driver still runs (publishes status)."""
 
-    def __init__(self, period: float, expiry: float, clock=wall_time):
+    def __init__(self, period: float, expiry: float, clock: Clock):
         super().__init__()
         self._expiry, self._clock = expiry, clock
         self._command = self.DeclareAbstractInputPort("command", AbstractValue.Make(lcmt_panda_command()))
@@ -72,7 +73,7 @@ class PandaDriverRules(LeafSystem):
                           f"{message.num_joint_position} positions; this driver runs position mode")
                 log.error("hwsim panda driver stopped: %s", reason)
                 new = DriverState(target=target, last_utime=message.utime, stopped=reason)
-            elif abs(self._clock() - message.utime * 1e-6) <= self._expiry:
+            elif abs(self._clock.now(context) - message.utime * 1e-6) <= self._expiry:
                 new = DriverState(target=np.asarray(self._position.Eval(context)).copy(), last_utime=message.utime)
         state.get_mutable_abstract_state(int(self._state)).set_value(new)
 
@@ -113,12 +114,13 @@ class PandaStatusMessage(LeafSystem):
 
 
 def add_panda_robot(builder: DiagramBuilder, lcm, station: JointStation, injection: FaultInjection,
-                    command_channel: str, status_channel: str, expiry: float, period: float) -> PandaDriverRules:
+                    command_channel: str, status_channel: str, expiry: float, period: float,
+                    clock: Clock) -> PandaDriverRules:
     cpp_command = add_subscriber(builder, "panda_command_subscriber", command_channel, lcmt_panda_command, lcm, cpp=True)
     receiver = builder.AddNamedSystem("panda_command_receiver", PandaCommandReceiver(7, PandaControlMode.kPosition))
     builder.Connect(cpp_command.get_output_port(), receiver.GetInputPort("lcmt_panda_command"))
     py_command = add_subscriber(builder, "panda_command_watch", command_channel, lcmt_panda_command, lcm)
-    rules = builder.AddNamedSystem("panda_driver_rules", PandaDriverRules(period, expiry))
+    rules = builder.AddNamedSystem("panda_driver_rules", PandaDriverRules(period, expiry, clock))
     builder.Connect(py_command.get_output_port(), rules.GetInputPort("command"))
     builder.Connect(receiver.GetOutputPort("position"), rules.GetInputPort("position"))
     split = builder.AddNamedSystem("panda_arm_state_split", Demultiplexer([7, 7]))
@@ -131,7 +133,7 @@ def add_panda_robot(builder: DiagramBuilder, lcm, station: JointStation, injecti
     builder.Connect(rules.GetOutputPort("target"), status.GetInputPort("position_commanded"))
     builder.Connect(injection.GetOutputPort("injection"), status.GetInputPort("injection"))
     publisher = builder.AddNamedSystem("panda_status_publisher", GatedPublisher(
-        status_channel, lcm, period, lcmt_panda_status(), stamp=wall_utime))
+        status_channel, lcm, period, lcmt_panda_status(), stamp=clock))
     builder.Connect(status.get_output_port(), publisher.GetInputPort("message"))
     builder.Connect(rules.GetOutputPort("running"), injection.GetInputPort("driver_running"))
     builder.Connect(injection.GetOutputPort("status_active"), publisher.GetInputPort("active"))

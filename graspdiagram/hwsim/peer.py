@@ -26,6 +26,7 @@ from graspdiagram.hwsim.world import WORLD_STATE_CHANNEL, WORLD_STATE_PERIOD_S, 
 from graspdiagram.scenario import Scenario
 from graspdiagram.station import ports
 from graspdiagram.station.hardware.bus import channels_for, make_lcm
+from graspdiagram.station.hardware.clock import Clock, clock_for
 
 ARM_ROBOTS = {"panda": add_panda_robot, "gen3": add_gen3_robot}
 ASYNC_DELAY_FRACTION = 0.8  # of a camera's frame period
@@ -47,14 +48,17 @@ def with_async_cameras(scenario: Scenario) -> Scenario:
 
 
 class HwSim(Diagram):
-    """The peer. `lcm`: the bus (default: scenario.hardware's). `station` is the simulated
-    station inside (for a test's ground truth), `injection` switches faults on (see inject)."""
+    """The peer. `lcm`: the bus (default: scenario.hardware's); `clock`: what stamps its status
+    and expires commands (default: the scenario's, clock_for(scenario.hardware)). `station` is
+    the simulated station inside (for a test's ground truth), `injection` switches faults on
+    (see inject)."""
 
-    def __init__(self, scenario: Scenario, lcm=None, meshcat=None):
+    def __init__(self, scenario: Scenario, lcm=None, meshcat=None, clock: Clock | None = None):
         super().__init__()
         scenario = with_async_cameras(scenario)
         config = scenario.hardware
         self.scenario = scenario
+        self.clock = clock = clock if clock is not None else clock_for(config)
         self.lcm = lcm if lcm is not None else make_lcm(config)
         self.channels = channels = channels_for(scenario.arm, config)
         builder = DiagramBuilder()
@@ -64,9 +68,9 @@ class HwSim(Diagram):
         self.injection = injection = builder.AddNamedSystem("fault_injection", FaultInjection())
         period = station.plant.time_step()
         self.driver = ARM_ROBOTS[scenario.arm](builder, self.lcm, station, injection, channels.arm_command,
-                                               channels.arm_status, config.command_expiry, period)
+                                               channels.arm_status, config.command_expiry, period, clock)
         add_wsg_gripper_robot(builder, self.lcm, station, station.arm.max_width, channels.gripper_command,
-                              channels.gripper_status)
+                              channels.gripper_status, clock)
         add_camera_publishers(builder, self.lcm, station, channels)
         # The simulated world's truth, for a rehearsal's judge in another process (never for the
         # station): on the world channel (hwsim/world.py)

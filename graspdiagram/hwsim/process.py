@@ -1,7 +1,13 @@
 """graspdiagram hwsim started as a child process for a rehearsal in two processes (the robot's
 diagram here, the simulated arm there, only LCM between them, as with a real arm): the
 rehearsal's freshness limits, the child (which stops by itself once the rehearsal has ended, so
-none outlives a killed one) and its real-time report."""
+none outlives a killed one) and its real-time report.
+
+Both processes run on the wall clock at the scenario's hardware.time_scale. At real time on a
+loaded machine one step (a frame rendered, a network forward) can hold a process for 100 ms,
+which the 50 ms status limit takes for a stopped driver; slowing both sides (e.g. 0.25) keeps
+the real limits, the way to rehearse there. Relaxing the limits instead is an explicit choice,
+hardware.rehearsal_age_floor, which hwsim's report (the benches' JSON) records."""
 
 from __future__ import annotations
 
@@ -20,23 +26,25 @@ from pathlib import Path
 
 from pydrake.common.yaml import yaml_dump_typed
 
-from graspdiagram.errors import GraspDiagramError
+from graspdiagram.errors import GraspDiagramError, ScenarioError
 from graspdiagram.scenario import Scenario
 
 
-REHEARSAL_AGE_LIMIT = 1.0  # s: the least freshness limit of a rehearsal (see rehearsal_scenario)
-
-
 def rehearsal_scenario(scenario: Scenario) -> Scenario:
-    """The scenario with its freshness limits at least REHEARSAL_AGE_LIMIT. In one process the
-    simulation runs slower than real time and one step (a camera frame rendered, a network
-    forward) can hold the wall clock for 100 ms, which a real arm's 50 ms status limit would
-    take for a stopped driver; every other rule (stamps, expiry, modes, holds) stays."""
+    """The scenario of a two-process rehearsal: its freshness limits raised to at least
+    hardware.rehearsal_age_floor (0, the default: the real limits, unchanged); every other rule
+    (stamps, expiry, modes, holds) stays."""
     hw = scenario.hardware
+    floor = hw.rehearsal_age_floor
+    if floor < 0:
+        raise ScenarioError(f"hardware.rehearsal_age_floor must be 0 or more, not {floor}",
+                            "set it to 0 (the real limits) or to the least limit in seconds, e.g. 1.0")
+    if floor == 0:
+        return scenario
     return dataclasses.replace(scenario, hardware=dataclasses.replace(
-        hw, status_age_limit=max(hw.status_age_limit, REHEARSAL_AGE_LIMIT),
-        gripper_status_age_limit=max(hw.gripper_status_age_limit, REHEARSAL_AGE_LIMIT),
-        camera_age_limit=max(hw.camera_age_limit, REHEARSAL_AGE_LIMIT)))
+        hw, status_age_limit=max(hw.status_age_limit, floor),
+        gripper_status_age_limit=max(hw.gripper_status_age_limit, floor),
+        camera_age_limit=max(hw.camera_age_limit, floor)))
 
 
 def _ended(pid: int) -> bool:

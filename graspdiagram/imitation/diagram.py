@@ -144,8 +144,9 @@ def build_imitation_diagram(scenario: Scenario, models: Models, config: Imitatio
         builder.Connect(station.GetOutputPort(ports.DEPTH_IMAGE), tracker.GetInputPort("depth_image"))
 
     registrar = store_registrar(models.store, encoder=models.encoder, segmenter=models.segmenter)
-    # grasps are planned for this arm's gripper (its fingers and palm in clutter)
-    transfer = replace(cfg.supervisor.transfer, gripper=arm_spec(scenario.arm).gripper)
+    # grasps are planned for this arm's gripper (its fingers and palm in clutter) and reach
+    arm = arm_spec(scenario.arm)
+    transfer = replace(cfg.supervisor.transfer, gripper=arm.gripper, arm_reach=arm.reach)
     supervisor = builder.AddNamedSystem("supervisor", TaskSupervisor(models.store, registrar, intrinsics,
                                                                      replace(cfg.supervisor, transfer=transfer)))
     builder.Connect(interpreter.GetOutputPort("command"), supervisor.GetInputPort("command"))

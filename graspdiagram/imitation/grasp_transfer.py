@@ -43,16 +43,17 @@ from graspdiagram.imitation.grasp_clearance import (
 from graspdiagram.perception.size_cue import segment_points_C
 from graspdiagram.registration.grasp_from_hand import transfer_grasp
 from graspdiagram.station.arms import GripperEnvelope
+from graspdiagram.geometry import UP_W
 from graspdiagram.values import CameraIntrinsics, LearnedObject, Segment
 
-UP_W = np.array([0.0, 0.0, 1.0])  # the world's table normal (station/scene.py: W on the table top)
 
 
 @dataclass(frozen=True)
 class GraspTransferConfig:
     base_W: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the arm's base, in W
     min_reach: float = 0.15  # metres from the base: closer is inside the arm's own body
-    max_reach: float = 0.80  # metres from the base (Panda 0.855, Gen3 0.902, less a margin)
+    arm_reach: float = 0.855  # the arm's maximum reach (ArmSpec.reach; the imitation diagram sets its arm's)
+    reach_margin: float = 0.055  # grasps stay this much inside it (the wrist and the approach need room)
     table_z: float = 0.0  # the table top's height in W
     table_margin: float = 0.005  # fingertips must stay this far above the table top
     gripper: GripperEnvelope = GripperEnvelope()  # the imitation diagram sets its arm's (default: the 2F-85)
@@ -72,6 +73,11 @@ class GraspTransferConfig:
     # Where neighbours stand in the way of the fingers or the palm, a nearby grasp of the same
     # object that clears them (grasp_clearance.py; None: the taught grasp as it is).
     clearance: ClearanceConfig | None = field(default_factory=ClearanceConfig)
+
+    @property
+    def max_reach(self) -> float:
+        """Metres from the base a grasp and its approach pose may be."""
+        return self.arm_reach - self.reach_margin
 
 
 @dataclass

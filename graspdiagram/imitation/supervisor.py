@@ -50,6 +50,7 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
 from graspdiagram.errors import GraspDiagramError
+from graspdiagram.geometry import UP_W
 from graspdiagram.imitation.grasp_transfer import GraspTransferConfig, plan_grasp
 from graspdiagram.imitation.messages import (
     Motion,
@@ -398,7 +399,7 @@ class TaskSupervisor(LeafSystem):
         stored = stored_size(obj)
         if not self.config.size_cue or stored is None:
             return ""
-        up_C = X_WC[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+        up_C = X_WC[:3, :3].T @ UP_W
         try:
             size = measure_segment(match.segment, depth, self.intrinsics, up_C, self.config.size)
         except GraspDiagramError as err:

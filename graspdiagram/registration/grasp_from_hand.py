@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from graspdiagram.errors import PerceptionError
-from graspdiagram.geometry import frame_from_axes, inverse
+from graspdiagram.geometry import UP_W, frame_from_axes, inverse
 from graspdiagram.perception.hands.pinch import MIN_TIP_DISTANCE, pinch_frame
 from graspdiagram.values import ParallelGrasp
 
@@ -28,7 +28,7 @@ class GraspFromHandConfig:
     min_tip_distance: float = MIN_TIP_DISTANCE  # tips closer than this give no closing axis
 
 
-def object_frame(points_W: np.ndarray, up_W: np.ndarray = np.array([0.0, 0.0, 1.0])) -> np.ndarray:
+def object_frame(points_W: np.ndarray, up_W: np.ndarray = UP_W) -> np.ndarray:
     """X_WO from an object's surface points (see the module docstring)."""
     points_W = np.asarray(points_W, float)
     if len(points_W) < 3:

@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 
 from graspdiagram.errors import PerceptionError
-from graspdiagram.geometry import inverse, transform_points
+from graspdiagram.geometry import UP_W, inverse, transform_points
 from graspdiagram.language.semantic import SentenceEncoder
 from graspdiagram.perception.hands.mediapipe_tracker import MediaPipeHandTracker
 from graspdiagram.perception.hands.pinch import pinch_frame
@@ -198,7 +198,7 @@ def register_object(
         )
     if segmenter is None:
         segmenter = TabletopSegmenter()
-    up_W = np.array([0.0, 0.0, 1.0])
+    up_W = UP_W
     if X_obj is None:
         X_obj = X_grasp = np.eye(4)
         up_W = _table_up_in_camera(segmenter, object_depth, intrinsics)

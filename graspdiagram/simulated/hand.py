@@ -135,14 +135,18 @@ def pinch_target_for_object(name_or_path, X_WO, tilt_toward=None,
 
 
 def pinch_target_from_points(points_W: np.ndarray, tilt_toward=None,
-                             config: PinchConfig | None = None) -> PinchTarget:
-    """A top-down pinch across the narrow side of any object, from its surface points."""
+                             config: PinchConfig | None = None, lower: float = 0.0,
+                             bottom_z: float | None = None) -> PinchTarget:
+    """A top-down pinch across the narrow side of any object, from its surface points: near its
+    top, or `lower` (a fraction of its height, from the points or down to `bottom_z` where the
+    object's foot is known) further down: a tall object's top is too near a camera above it for
+    the hand to be seen there."""
     pts = np.asarray(points_W, float)
     if len(pts) < 10:
         raise PerceptionError("too few object points to plan a pinch", "render the object in view")
     top = np.percentile(pts[:, 2], 95)
-    height = top - pts[:, 2].min()
-    z_pinch = top - min(0.015, 0.4 * height)
+    height = top - (pts[:, 2].min() if bottom_z is None else min(bottom_z, pts[:, 2].min()))
+    z_pinch = top - max(min(0.015, 0.4 * height), lower * height)
     centre_xy = pts[:, :2].mean(axis=0)
     cov = np.cov((pts[:, :2] - centre_xy).T)
     _, vecs = np.linalg.eigh(cov)

@@ -19,11 +19,11 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.geometry import Role
 from pydrake.math import RigidTransform, RollPitchYaw
 
 from graspdiagram.errors import GraspDiagramError, PerceptionError
 from graspdiagram.geometry import inverse, transform_points
-from graspdiagram.perception.self_mask import self_depth
 from graspdiagram.scenario import Workspace
 from graspdiagram.simulated.hand import (
     HandPose,
@@ -42,6 +42,9 @@ from graspdiagram.station.objects import object_info
 from graspdiagram.values import CameraIntrinsics
 
 AWAY_X_WH = RigidTransform([0.0, 3.0, 1.0])  # where the hand waits: far from every camera
+BOX_MARGIN_M = 0.005  # depth points this close outside an object's bounding box are its own
+PINCH_LOWER = (0.0, 0.3, 0.5, 0.7)  # a pinch near the top, or this fraction of the height further down
+SIDES = 8  # the directions round the object the person may reach from
 
 
 @dataclass(frozen=True)
@@ -142,20 +145,25 @@ class SimulatedPerson:
         stands = np.asarray(self.config.stands_at, float)
         plant_context = self.station.GetMutableSubsystemContext(self.plant, station_context)
         points = None if object_info(model).card.reference_grasp is not None else \
-            self._seen_points(station_context, intrinsics)
+            self._seen_points(station_context, instance, intrinsics)
         first = None
-        for quarter in range(4):  # the side the person stands at, then round the object
-            turn = RollPitchYaw(0, 0, quarter * math.pi / 2).ToRotationMatrix().matrix()
-            tilt = centre + turn @ (stands - centre)
-            if points is None:
-                target = pinch_target_for_object(model, X_WO, tilt_toward=tilt, config=self.config.pinch)
-            else:
-                target = pinch_target_from_points(points, tilt_toward=tilt, config=self.config.pinch)
-            pose = default_poser().pose_for(target)
-            self._set_hand(plant_context, pose)
-            first = first or (pose, target)
-            if intrinsics is None or self.hand_in_view(station_context, intrinsics):
-                return pose, target
+        # near the top first; on a model without a card, lower down a tall one's side
+        heights = (0.0,) if points is None else PINCH_LOWER
+        bottom = None if points is None else self._bottom_z(station_context, instance)
+        for lower in heights:
+            for side in range(SIDES):  # the side the person stands at, then round the object
+                turn = RollPitchYaw(0, 0, side * 2 * math.pi / SIDES).ToRotationMatrix().matrix()
+                tilt = centre + turn @ (stands - centre)
+                if points is None:
+                    target = pinch_target_for_object(model, X_WO, tilt_toward=tilt, config=self.config.pinch)
+                else:
+                    target = pinch_target_from_points(points, tilt_toward=tilt, config=self.config.pinch, lower=lower,
+                                                      bottom_z=bottom)
+                pose = default_poser().pose_for(target)
+                self._set_hand(plant_context, pose)
+                first = first or (pose, target)
+                if intrinsics is None or self.hand_in_view(station_context, intrinsics):
+                    return pose, target
         self._set_hand(plant_context, first[0])
         return first
 
@@ -175,17 +183,46 @@ class SimulatedPerson:
         set_hand_pose(self.plant, plant_context, self.hand, pose)
         self.plant.SetVelocities(plant_context, self.hand, np.zeros(self.plant.num_velocities(self.hand)))
 
-    def _seen_points(self, station_context, intrinsics: CameraIntrinsics | None) -> np.ndarray:
-        """Points above the table in the wrist camera's depth image, the robot's own fingers left
-        out (only the taught object is in view while teaching)."""
+    def _seen_points(self, station_context, instance: str, intrinsics: CameraIntrinsics | None) -> np.ndarray:
+        """The object's surface points the wrist camera sees (its depth image) where the person
+        looks: those inside the object's true bounding boxes (a person sees which object is
+        which), so neither the table, another object nor the robot's own fingers count, however
+        near the camera the object's top comes (a tall bottle)."""
         if intrinsics is None:
             raise PerceptionError("the simulated person cannot plan a pinch without the wrist camera",
                                   "give the scenario a wrist camera")
         depth = self.station.GetOutputPort(ports.DEPTH_IMAGE).Eval(station_context).data[:, :, 0]
         X_WC = self.station.GetOutputPort(ports.CAMERA_POSE).Eval(station_context).GetAsMatrix4()
-        v, u = np.nonzero(np.isfinite(depth) & (depth > self_depth(self.station.X_GC)))
+        v, u = np.nonzero(np.isfinite(depth) & (depth > 0))
         points_W = transform_points(X_WC, intrinsics.backproject(u, v, depth[v, u]))
-        return points_W[points_W[:, 2] > 0.004]
+        inside = np.zeros(len(points_W), bool)
+        for X_WBox, half in self._object_boxes_W(station_context, instance):
+            local = transform_points(inverse(X_WBox), points_W)
+            inside |= (np.abs(local) <= half + BOX_MARGIN_M).all(axis=1)
+        return points_W[inside & (points_W[:, 2] > 0.004)]
+
+    def _bottom_z(self, station_context, instance: str) -> float:
+        """The object's lowest point (its bounding boxes' lowest corner)."""
+        corners = [X[:3, :3] @ ((2 * np.array(signs) - 1) * half) + X[:3, 3]
+                   for X, half in self._object_boxes_W(station_context, instance)
+                   for signs in np.ndindex(2, 2, 2)]
+        return float(min(c[2] for c in corners)) if corners else 0.0
+
+    def _object_boxes_W(self, station_context, instance: str) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(X_W_box, half widths) of each of the object's geometries' oriented bounding boxes."""
+        plant, inspector = self.plant, self.station.scene_graph.model_inspector()
+        plant_context = self.station.GetSubsystemContext(plant, station_context)
+        boxes = []
+        for index in plant.GetBodyIndices(self.station.objects[instance]):
+            body = plant.get_body(index)
+            X_WB = plant.EvalBodyPoseInWorld(plant_context, body).GetAsMatrix4()
+            for geometry in inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(index), Role.kIllustration):
+                obb = inspector.GetObbInGeometryFrame(geometry)
+                if obb is None:
+                    continue
+                X_BG = inspector.GetPoseInFrame(geometry).GetAsMatrix4()
+                boxes.append((X_WB @ X_BG @ obb.pose().GetAsMatrix4(), np.asarray(obb.half_width())))
+        return boxes
 
     # -- the objects --------------------------------------------------------------------------
     def set_aside_poses(self, instances) -> dict[str, RigidTransform]:

@@ -9,8 +9,6 @@ collision geometry, so touching objects really touch and nothing interpenetrates
 from __future__ import annotations
 
 import math
-import os
-import shutil
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,8 +20,8 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from graspdiagram.atomic import replacing
-from graspdiagram.data.meshes import add_obj_normals, box_inertia, is_physical_inertia, obj_extent
+from graspdiagram.data.meshes import box_inertia, is_physical_inertia, obj_extent
+from graspdiagram.data.model_prep import prepare_model
 from graspdiagram.geometry import look_at
 from graspdiagram.scenario import TableConfig
 from graspdiagram.station.scene import (
@@ -90,22 +88,10 @@ def random_urdf_paths(indices: Sequence[int]) -> list[str]:
 
 def renderable_random_urdf(path: str) -> str:
     """A copy of a random_urdfs model that Drake can render and simulate, in the user's cache
-    folder: its OBJ with normals, and its inertia, where not physical (pybullet's random_urdfs
-    all say ixx = iyy = 1, izz = 0 kg m^2 for 0.1 kg), that of a solid box of its mesh's size."""
-    src = Path(path)
-    cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    dst_dir = cache / "graspdiagram" / "random_urdfs_simulable" / src.parent.name
-    dst = dst_dir / src.name
-    if not dst.is_file():
-        dst_dir.mkdir(parents=True, exist_ok=True)
-        for f in src.parent.iterdir():
-            if f.suffix.lower() == ".obj":
-                add_obj_normals(f, dst_dir / f.name)
-            elif f.suffix.lower() != ".urdf":
-                shutil.copyfile(f, dst_dir / f.name)
-        with replacing(dst) as tmp:  # last: its presence means the folder is complete
-            Path(tmp).write_text(with_physical_inertia(src.read_text(), dst_dir))
-    return str(dst)
+    folder (graspdiagram.data.model_prep): its OBJ with normals, and its inertia, where not
+    physical (pybullet's random_urdfs all say ixx = iyy = 1, izz = 0 kg m^2 for 0.1 kg), that of
+    a solid box of its mesh's size."""
+    return str(prepare_model(path).path)
 
 
 def with_physical_inertia(urdf: str, mesh_dir: Path) -> str:

@@ -62,7 +62,7 @@ class _Watch:
     attempt: int
     started: float
     wall_started: float
-    samples: PickSamples  # the gripper's height ("gripper") and width
+    samples: PickSamples | None = None  # the gripper's height ("gripper") and width, from the close on
     done_at: float | None = None
     frame_ms: tuple = ()
     last_frame: float = -1.0
@@ -104,7 +104,7 @@ class AttemptMonitor(LeafSystem):
         status: ServoStatus = self._status.Eval(context)
         if status.attempt != s.last_attempt and status.attempt >= 0:
             s.last_attempt = status.attempt
-            s.watch = _Watch(status.attempt, t, time.perf_counter(), PickSamples(GRIPPER, rest=self._height(context)))
+            s.watch = _Watch(status.attempt, t, time.perf_counter())
         if s.watch is not None:
             w = replace(s.watch)
             finished = self._sample(context, w, status, t)
@@ -119,6 +119,8 @@ class AttemptMonitor(LeafSystem):
         if activation.valid and activation.frame_time != w.last_frame and activation.frame_time >= w.started:
             w.frame_ms, w.last_frame = w.frame_ms + (activation.forward_ms,), activation.frame_time
         if status.phase in (Phase.CLOSE, Phase.LIFT, Phase.DONE):
+            if w.samples is None:  # the gripper rises from where it closes
+                w.samples = PickSamples(GRIPPER, rest=self._height(context))
             w.samples = w.samples.with_sample(t, self._height(context), float(self._gripper.Eval(context)[0]))
         if status.phase == Phase.DONE and w.done_at is None:
             w.done_at = t
@@ -126,7 +128,7 @@ class AttemptMonitor(LeafSystem):
         return status.phase == Phase.FAILED or held_long_enough or t - w.started >= self._config.attempt_timeout
 
     def _judge(self, w: _Watch, status: ServoStatus, t: float) -> AttemptResult:
-        outcome = judge_pick(w.samples, by_gripper=True)
+        outcome = judge_pick(w.samples or PickSamples(GRIPPER, rest={GRIPPER: 0.0}), by_gripper=True)
         if status.phase == Phase.FAILED:
             outcome = GraspOutcome(False, status.reason, outcome.lift_height, outcome.held_seconds)
         elif status.phase != Phase.DONE:

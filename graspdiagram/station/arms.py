@@ -44,6 +44,7 @@ class ArmSpec:
     finger_kp: float
     finger_kd: float
     pad_offset: float  # pad face to finger joint origin (m): width = 2 (q + pad_offset)
+    reach: float  # the maker's maximum reach from the base (m)
     gripper: GripperEnvelope
     description: str
 
@@ -64,6 +65,7 @@ PANDA = ArmSpec(
     finger_kp=2000.0,
     finger_kd=600.0,
     pad_offset=0.0015,
+    reach=0.855,  # Franka Emika's datasheet
     # panda_hand.urdf: finger boxes 20 mm wide reaching 20.5 mm out from the pad and 8.5 mm past
     # G; the hand's box 63 x 204 mm, its lower face 51 mm behind G
     gripper=GripperEnvelope(finger_half_x=0.01, finger_thickness=0.0205, tip_z=0.0085,
@@ -87,6 +89,7 @@ GEN3 = ArmSpec(
     finger_kp=2000.0,
     finger_kd=900.0,
     pad_offset=0.0,
+    reach=0.902,  # Kinova's Gen3 user guide (7 DoF)
     # gripper_2f85.urdf: finger boxes 22 x 12 mm reaching 11 mm past G; the palm box 40 x 130 mm,
     # its lower face 44 mm behind G
     gripper=GripperEnvelope(finger_half_x=0.011, finger_thickness=0.012, tip_z=0.011,

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
-from typing import Callable
 
 from pydrake.common.value import AbstractValue
 from pydrake.lcm import DrakeLcm
@@ -12,6 +11,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem
 
 from graspdiagram.scenario import HardwareConfig
+from graspdiagram.station.hardware.clock import Clock, utime
 
 ARM_CHANNELS = {  # arm -> (arm command, arm status, gripper command, gripper status)
     "panda": ("PANDA_COMMAND", "PANDA_STATUS", "PANDA_HAND_COMMAND", "PANDA_HAND_STATUS"),
@@ -62,13 +62,13 @@ class GatedPublisher(LeafSystem):
     """Publishes the (Python) LCM message on its input every `period` while `active` is true.
 
     LcmPublisherSystem publishes every period whatever it gets; a station that has no status
-    yet, or a peer told to fall silent, must publish nothing. With `stamp` (a clock giving
-    microseconds) each message's utime is set when it goes out: a cached output would repeat
-    an old stamp while its inputs stand still; `stamp_delay` (s, 0 unconnected) backdates it
-    (a peer rehearsing a late stream). `active` unconnected: always publish.
+    yet, or a peer told to fall silent, must publish nothing. With `stamp` (a Clock) each
+    message's utime is set when it goes out: a cached output would repeat an old stamp while
+    its inputs stand still; `stamp_delay` (s on that clock, 0 unconnected) backdates it (a peer
+    rehearsing a late stream). `active` unconnected: always publish.
     """
 
-    def __init__(self, channel: str, lcm, period: float, model_message, stamp: Callable[[], int] | None = None):
+    def __init__(self, channel: str, lcm, period: float, model_message, stamp: Clock | None = None):
         super().__init__()
         self._channel, self._lcm, self._stamp = channel, lcm, stamp
         self._message = self.DeclareAbstractInputPort("message", AbstractValue.Make(model_message))
@@ -83,5 +83,5 @@ class GatedPublisher(LeafSystem):
         if self._stamp is not None:  # stamp the moment it goes out (never a cached stamp)
             message = copy.copy(message)
             delay = float(self._delay.Eval(context)[0]) if self._delay.HasValue(context) else 0.0
-            message.utime = self._stamp() - int(delay * 1e6)
+            message.utime = utime(self._stamp, context) - int(delay * 1e6)
         self._lcm.Publish(self._channel, message.encode())

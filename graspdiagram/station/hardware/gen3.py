@@ -15,7 +15,7 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
 from graspdiagram.station import ports
 from graspdiagram.station.hardware.bus import GatedPublisher, add_subscriber
-from graspdiagram.station.hardware.clock import wall_utime
+from graspdiagram.station.hardware.clock import Clock
 from graspdiagram.station.hardware.links import ArmLink
 from graspdiagram.station.hardware.watchdog import StatusStream
 
@@ -95,14 +95,14 @@ class JacoVelocityCommand(LeafSystem):
 
 
 def add_gen3_link(builder: DiagramBuilder, lcm, command_channel: str, status_channel: str,
-                  status_age_limit: float, period: float, v_max: np.ndarray) -> ArmLink:
+                  status_age_limit: float, period: float, v_max: np.ndarray, clock: Clock) -> ArmLink:
     status = add_subscriber(builder, "gen3_status_subscriber", status_channel, lcmt_jaco_status, lcm)
     receiver = builder.AddNamedSystem("gen3_status_receiver", JacoStatusReceiver())
     builder.Connect(status.get_output_port(), receiver.get_input_port())
     command = builder.AddNamedSystem("gen3_command", JacoVelocityCommand(v_max))
     builder.Connect(receiver.get_output_port(), command.GetInputPort(ports.ARM_STATE))
     publisher = builder.AddNamedSystem("gen3_command_publisher", GatedPublisher(
-        command_channel, lcm, period, lcmt_jaco_command(), stamp=wall_utime))
+        command_channel, lcm, period, lcmt_jaco_command(), stamp=clock))
     builder.Connect(command.get_output_port(), publisher.GetInputPort("message"))
 
     def connect_commands(gate, holding):

@@ -3,9 +3,9 @@
 Status: Drake's PandaStatusReceiver (C++ message) gives the measured [q, v]; a second,
 Python-decoded subscription on the same channel feeds the watchdog (stamp, modes).
 Commands: position mode (control_mode_expected = CONTROL_MODE_POSITION), the gate's joint
-targets, stamped with the wall clock when published. Drake's PandaCommandSender stamps the
-context time, which the driver compares with its wall clock and drops as expired, hence
-PandaPositionCommand here.
+targets, stamped by the station's clock (the wall clock with a real arm) when published.
+Drake's PandaCommandSender stamps the context time, which the driver compares with its wall
+clock and drops as expired, hence PandaPositionCommand here.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Multiplexer
 
 from graspdiagram.station.hardware.bus import GatedPublisher, add_subscriber
-from graspdiagram.station.hardware.clock import wall_utime
+from graspdiagram.station.hardware.clock import Clock
 from graspdiagram.station.hardware.links import ArmLink
 from graspdiagram.station.hardware.watchdog import StatusStream
 
@@ -47,7 +47,7 @@ class PandaPositionCommand(LeafSystem):
 
 
 def add_panda_link(builder: DiagramBuilder, lcm, command_channel: str, status_channel: str,
-                   status_age_limit: float, period: float) -> ArmLink:
+                   status_age_limit: float, period: float, clock: Clock) -> ArmLink:
     cpp_status = add_subscriber(builder, "panda_status_subscriber", status_channel, lcmt_panda_status, lcm, cpp=True)
     receiver = builder.AddNamedSystem("panda_status_receiver", PandaStatusReceiver(7))
     builder.Connect(cpp_status.get_output_port(), receiver.get_input_port())
@@ -57,7 +57,7 @@ def add_panda_link(builder: DiagramBuilder, lcm, command_channel: str, status_ch
     py_status = add_subscriber(builder, "panda_status_watch", status_channel, lcmt_panda_status, lcm)
     command = builder.AddNamedSystem("panda_command", PandaPositionCommand())
     publisher = builder.AddNamedSystem("panda_command_publisher", GatedPublisher(
-        command_channel, lcm, period, lcmt_panda_command(), stamp=wall_utime))
+        command_channel, lcm, period, lcmt_panda_command(), stamp=clock))
     builder.Connect(command.get_output_port(), publisher.GetInputPort("message"))
 
     def connect_commands(gate, holding):

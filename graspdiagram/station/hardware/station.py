@@ -14,8 +14,6 @@ Ports: see graspdiagram.station.ports (identical to SimStation's for the same sc
 
 from __future__ import annotations
 
-from typing import Callable
-
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
@@ -29,7 +27,7 @@ from graspdiagram.station.arms import arm_spec
 from graspdiagram.station.cameras import camera_intrinsics
 from graspdiagram.station.hardware.bus import Channels, channels_for, make_lcm
 from graspdiagram.station.hardware.camera import add_lcm_camera
-from graspdiagram.station.hardware.clock import wall_time
+from graspdiagram.station.hardware.clock import Clock, clock_for
 from graspdiagram.station.hardware.command_gate import CommandGate, HoldableTargetSource, JointLimits, joint_limits
 from graspdiagram.station.hardware.gen3 import add_gen3_link
 from graspdiagram.station.hardware.gripper import add_wsg_gripper_link
@@ -40,13 +38,14 @@ from graspdiagram.station.robot_model import GRASP_FRAME, make_control_plant
 from graspdiagram.station.sim_station import camera_in_grasp_frame, differential_ik
 
 
-def _panda(builder, lcm, channels: Channels, config: HardwareConfig, period: float, limits: JointLimits):
-    return add_panda_link(builder, lcm, channels.arm_command, channels.arm_status, config.status_age_limit, period)
+def _panda(builder, lcm, channels: Channels, config: HardwareConfig, period: float, limits: JointLimits, clock: Clock):
+    return add_panda_link(builder, lcm, channels.arm_command, channels.arm_status, config.status_age_limit, period,
+                          clock)
 
 
-def _gen3(builder, lcm, channels: Channels, config: HardwareConfig, period: float, limits: JointLimits):
+def _gen3(builder, lcm, channels: Channels, config: HardwareConfig, period: float, limits: JointLimits, clock: Clock):
     return add_gen3_link(builder, lcm, channels.arm_command, channels.arm_status, config.status_age_limit, period,
-                         limits.v_max)
+                         limits.v_max, clock)
 
 
 ARM_LINKS = {"panda": _panda, "gen3": _gen3}
@@ -74,14 +73,16 @@ class ArmKinematics(LeafSystem):
 
 class HardwareStation(Diagram):
     """The hardware station for one scenario. `lcm`: the bus (default: scenario.hardware's);
-    `clock`: wall-clock seconds for the watchdog (tests give their own)."""
+    `clock`: what stamps the commands and judges freshness (default: the scenario's,
+    clock_for(scenario.hardware); tests give their own)."""
 
-    def __init__(self, scenario: Scenario, lcm=None, clock: Callable[[], float] = wall_time):
+    def __init__(self, scenario: Scenario, lcm=None, clock: Clock | None = None):
         super().__init__()
         validate(scenario)
         self.scenario = scenario
         self.arm = spec = arm_spec(scenario.arm)
         config = scenario.hardware
+        self.clock = clock = clock if clock is not None else clock_for(config)
         self.lcm = lcm if lcm is not None else make_lcm(config)
         self.channels = channels = channels_for(spec.name, config)
         dt = scenario.control_period
@@ -89,7 +90,7 @@ class HardwareStation(Diagram):
         builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(self.lcm))
         self.control_plant = control_plant = make_control_plant(spec, np.asarray(scenario.initial_q or spec.home_q))
         limits = joint_limits(control_plant, config.limits)
-        arm = ARM_LINKS[spec.name](builder, self.lcm, channels, config, dt, limits)
+        arm = ARM_LINKS[spec.name](builder, self.lcm, channels, config, dt, limits, clock)
         gripper = add_wsg_gripper_link(builder, self.lcm, spec, channels.gripper_command, channels.gripper_status,
                                        config.gripper_status_age_limit)
         cameras = {name: add_lcm_camera(builder, self.lcm, name, channels.camera(name), config.camera_age_limit)

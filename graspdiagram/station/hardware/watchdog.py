@@ -1,8 +1,10 @@
 """The hardware station's watchdog: stale or wrong driver data -> a latched hold and a fault.
 
-FaultMonitor checks every `check_period`, by the wall clock:
-  - each status stream (arm, gripper) is older than its limit by its wall-clock utime
-    (drake-franka-driver and the Franka Hand driver stamp system_clock microseconds);
+FaultMonitor checks every `check_period`, by its clock (station/hardware/clock.py: the wall
+clock with a real arm):
+  - each status stream (arm, gripper) is older than its limit by its utime (drake-franka-driver
+    and the Franka Hand driver stamp system_clock microseconds), or stamped further ahead of
+    this clock than the limit (the peers' clocks disagree: a wrong hardware.clock or time_scale);
   - each camera stream has delivered no new frame within its limit (frames count on arrival:
     a camera's own stamps need not share this clock);
   - the arm reports another control mode than the station commands, or a robot mode that
@@ -17,12 +19,12 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
-from typing import Callable
 
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from graspdiagram.station import ports
+from graspdiagram.station.hardware.clock import Clock
 
 log = logging.getLogger("graspdiagram.hardware")
 
@@ -32,7 +34,7 @@ STOPPED_ROBOT_MODES = {4: "reflex", 5: "user stopped", 6: "automatic error recov
 
 @dataclass(frozen=True)
 class StatusStream:
-    """A status channel whose messages carry a wall-clock utime."""
+    """A status channel whose messages carry a utime on the monitor's clock."""
 
     name: str  # input port name
     channel: str
@@ -53,12 +55,12 @@ class FrameStream:
 
 @dataclass(frozen=True)
 class MonitorState:
-    started: float | None = None  # wall time of the first check
+    started: float | None = None  # clock time of the first check
     fault: str = ""  # latched
     fault_time: float | None = None  # simulation time at which it latched
     waiting: str = ""
     reset_input: float = 0.0
-    frames: dict = field(default_factory=dict)  # stream name -> (last stamp, wall time it arrived)
+    frames: dict = field(default_factory=dict)  # stream name -> (last stamp, clock time it arrived)
 
 
 def _frame_stamp(message) -> tuple:
@@ -68,10 +70,10 @@ def _frame_stamp(message) -> tuple:
 
 class FaultMonitor(LeafSystem):
     """Inputs: one abstract port per stream (Python LCM messages), fault_reset (1).
-    Outputs: fault (str, "" when all is well), holding (bool), fault_time (float|None)."""
+    Outputs: fault (str, "" when all is well), holding (bool), fault_time (float|None).
+    `clock`: the Clock that the status stamps share (asked with this system's context)."""
 
-    def __init__(self, statuses: list[StatusStream], frames: list[FrameStream], period: float,
-                 clock: Callable[[], float]):
+    def __init__(self, statuses: list[StatusStream], frames: list[FrameStream], period: float, clock: Clock):
         super().__init__()
         self._statuses, self._frames, self._clock = statuses, frames, clock
         self._inputs = {s.name: self.DeclareAbstractInputPort(s.name, AbstractValue.Make(s.model))
@@ -98,6 +100,9 @@ class FaultMonitor(LeafSystem):
             age = now - message.utime * 1e-6
             if age > stream.age_limit:
                 problems.append(f"{stream.name} on {stream.channel} is {age:.3f} s old (limit {stream.age_limit:.3f} s)")
+            elif age < -stream.age_limit:  # never fresh: its clock is not this one
+                problems.append(f"{stream.name} on {stream.channel} is stamped {-age:.3f} s ahead of this clock "
+                                f"(limit {stream.age_limit:.3f} s): the clocks disagree")
             mode = getattr(message, "control_mode", 0)
             if stream.control_mode is not None and mode not in (0, stream.control_mode):
                 problems.append(f"mode mismatch: {stream.channel} reports control mode {mode}, "
@@ -118,7 +123,7 @@ class FaultMonitor(LeafSystem):
 
     def _update(self, context, state):
         old = self.monitor_state(context)
-        now = self._clock()
+        now = self._clock.now(context)
         started = old.started if old.started is not None else now
         problems, waiting, frames = self._problems(context, now, old)
         reset_value = float(self._reset.Eval(context)[0]) if self._reset.HasValue(context) else 0.0
