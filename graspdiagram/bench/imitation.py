@@ -129,7 +129,7 @@ def run_imitation_bench(base: Scenario, chosen: Chosen, objects: BenchObjects, m
         rehearsed = rehearsal_scenario(scenario)
         with hwsim_process(rehearsed) as child:
             picks = hwsim_process_session(rehearsed, models, imitation, person, config.session, sim.timers)
-            picks.demonstrated = dict(session.demonstrated)
+            picks.demonstrated, picks.stored = dict(session.demonstrated), dict(session.stored)
             picks.start()
             trials.run(picks, rows, diverged)
         hwsim = child.report
@@ -288,6 +288,8 @@ def _failure(row: dict) -> str:
     """A failed row's kind: the judge's verdict where the robot said done, else its outcome."""
     if row["intent"] == "learn" and row["learned_wrong_name"]:
         return "learned under another name"
+    if row["acted_on_another"]:
+        return f"heard another object's name ({row['acted_on']})"
     if row["result"] == "done" and row["judge"]:
         return f"done, but the judge: {row['judge'].split(':')[0]}"
     return row["result"] + (": " + row["message"].split(":")[0] if row["message"] else "")

@@ -27,7 +27,7 @@ def register(sub, bench_sub) -> None:
     add_arm_option(bench, required=True)
     add_scenario_option(bench, "the default scenario; its arm is replaced by --arm")
     add_set_option(bench, {n: s.set for n, s in imitation_sets().items()})
-    bench.add_argument("--models", type=Path, help="a folder of .sdf/.urdf objects instead of the set's "
+    bench.add_argument("--models", type=Path, help="a folder of .sdf/.urdf/.obj objects instead of the set's "
                                                    "(makes the set external)")
     bench.add_argument("--objects", type=int, default=15, help="objects taught (at most the set's; default 15)")
     bench.add_argument("--trials", type=int, default=100, help="spoken pick requests")
@@ -36,7 +36,7 @@ def register(sub, bench_sub) -> None:
     bench.add_argument("--unlearned", type=int, default=0,
                        help="distractors never taught that share the table: the set's objects not taught, then "
                             "--distractors (an eval run may take dev's objects); too few is refused")
-    bench.add_argument("--distractors", type=Path, help="a folder of .sdf/.urdf objects to draw the --unlearned "
+    bench.add_argument("--distractors", type=Path, help="a folder of .sdf/.urdf/.obj objects to draw the --unlearned "
                                                         "distractors from (external: in no set)")
     bench.add_argument("--hand-noise-px", type=float, default=0.0,
                        help="standard deviation (pixels) of the noise on the simulated hand tracker's key points "

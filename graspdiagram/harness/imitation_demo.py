@@ -64,8 +64,7 @@ def results_table(rows: list[RequestRow]) -> str:
     the compute time of speech, segmentation, matching and planning)."""
     head = (f"{'request':24s} {'heard':30s} {'result':10s} {'picked':12s} {'grip err':>9s} {'heard':>6s} "
             f"{'found':>6s} {'lifted':>6s} {'robot':>6s}")
-    lines = [head, f"{'':24s} {'':30s} {'':10s} {'':12s} {'cm / deg':>9s} {'(simulated s from the end of the utterance)':>20s}"[:len(head)],
-             "-" * len(head)]
+    lines = [head, "-" * len(head)]
     for r in rows:
         what = f"{r.intent} {r.name}"
         err = "-" if r.grip_error_cm is None else f"{r.grip_error_cm:.1f}/{r.grip_angle_deg or 0:.0f}"
@@ -73,4 +72,9 @@ def results_table(rows: list[RequestRow]) -> str:
         lines.append(f"{what[:24]:24s} {r.heard[:30]:30s} {ok[:10]:10s} {(r.picked or '-')[:12]:12s} {err:>9s} "
                      f"{_seconds(r.phases.get('heard')):>6s} {_seconds(r.phases.get('located')):>6s} "
                      f"{_seconds(r.phases.get('lifted_and_held')):>6s} {_seconds(r.request_to_lift_robot_seconds):>6s}")
+    lines.append("grip err: cm / deg from the person's pinch; heard, found, lifted: simulated s from the end of "
+                 "the utterance; robot: lifted + the compute time (s), a robot's latency")
+    for r in rows:
+        if not r.success:
+            lines.append(f"  {r.intent} {r.name}: {r.harness_error or r.judge or r.message}")
     return "\n".join(lines)

@@ -68,7 +68,7 @@ class RequestRow:
     message: str = ""
     heard: str = ""  # the text the robot acted on
     acted_on: str = ""  # the robot's request: "learn NAME" / "pick NAME" (NAME as stored)
-    stored_name: str = ""  # a learn: the name the object was stored under
+    stored_name: str = ""  # the object's name in the store (a learn: the name it was stored under)
     attempts: int = 0  # times the person said the request (another way after a refusal)
     turns: int = 0  # "did you say X?" questions the robot asked
     picked: str | None = None  # the instance lifted and held (None: nothing, or no truth read)
@@ -95,6 +95,12 @@ class RequestRow:
                                                                                                self.name)
 
     @property
+    def acted_on_another(self) -> bool:
+        """A pick the robot carried out for another stored name than the target's (it misheard)."""
+        return self.intent == "pick" and bool(self.acted_on) and bool(self.stored_name) and \
+            self.acted_on != f"pick {self.stored_name}"
+
+    @property
     def success(self) -> bool:
         """Done, and: a learn stored under the spoken name; a pick of a known instance judged
         lifted and held with nothing else (where the world has no truth, done is all we know)."""
@@ -107,7 +113,8 @@ class RequestRow:
         return True
 
     def as_dict(self) -> dict:
-        return {**asdict(self), "success": self.success, "learned_wrong_name": self.learned_wrong_name}
+        return {**asdict(self), "success": self.success, "learned_wrong_name": self.learned_wrong_name,
+                "acted_on_another": self.acted_on_another}
 
 
 def layout_record(layout: Layout) -> dict:
@@ -135,6 +142,7 @@ class ImitationSession:
         self.station = built.station
         self.on_step = on_step  # called with the session after every step (e.g. meshcat text)
         self.demonstrated: dict[str, Pinch] = {}  # instance -> the person's pinch
+        self.stored: dict[str, str] = {}  # instance -> the name the robot stored it under
         self.layout = Layout({})  # where the person last put the objects
         self._resets = FaultReset(built.diagram, self.root)
         self.simulator.Initialize()
@@ -218,7 +226,8 @@ class ImitationSession:
     def _request(self, intent: str, instance: str) -> RequestRow:
         """Says the request (again, another way, while it is refused), acting as the person
         does until the robot is idle again."""
-        row = RequestRow(intent, self.person.spoken_name(instance), instance, layout=layout_record(self.layout))
+        row = RequestRow(intent, self.person.spoken_name(instance), instance, layout=layout_record(self.layout),
+                         stored_name=self.stored.get(instance, "") if intent == "pick" else "")
         saved = self.root.Clone()
         try:
             run = _Run(self, row, instance)
@@ -378,6 +387,8 @@ class _Run:
         row.acted_on = f"{request.intent} {request.name}"
         if outcome.learned is not None:
             row.stored_name = outcome.learned.name
+            if self.instance:
+                s.stored[self.instance] = outcome.learned.name
         row.steps = [{"step": st.step, "seconds": round(st.seconds, 3), "detail": st.detail,
                       "compute_s": round(st.compute_s, 4)} for st in outcome.steps]
         row.scans = sum(1 for st in outcome.steps if st.step == "scan")

@@ -9,7 +9,6 @@ collision geometry, so touching objects really touch and nothing interpenetrates
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -20,7 +19,6 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from graspdiagram.data.meshes import box_inertia, is_physical_inertia, obj_extent
 from graspdiagram.data.model_prep import prepare_model
 from graspdiagram.geometry import look_at
 from graspdiagram.scenario import TableConfig
@@ -92,26 +90,6 @@ def renderable_random_urdf(path: str) -> str:
     physical (pybullet's random_urdfs all say ixx = iyy = 1, izz = 0 kg m^2 for 0.1 kg), that of
     a solid box of its mesh's size."""
     return str(prepare_model(path).path)
-
-
-def with_physical_inertia(urdf: str, mesh_dir: Path) -> str:
-    """The URDF text with each link's unphysical <inertia> replaced by a solid box's of the
-    link's first mesh (its bounding box, scaled) and the link's mass."""
-    root = ET.fromstring(urdf)
-    for link in root.iter("link"):
-        inertia, mass, mesh = link.find("inertial/inertia"), link.find("inertial/mass"), link.find(".//mesh")
-        if inertia is None or mass is None or mesh is None:
-            continue
-        moments = [float(inertia.get(k, "0")) for k in ("ixx", "iyy", "izz")]
-        if is_physical_inertia(*moments):
-            continue
-        scale = np.array([float(v) for v in mesh.get("scale", "1 1 1").split()])
-        size = np.maximum(obj_extent(mesh_dir / mesh.get("filename"), scale), 1e-3)
-        for key, value in zip(("ixx", "iyy", "izz"), box_inertia(float(mass.get("value")), size)):
-            inertia.set(key, f"{value:.6g}")
-        for key in ("ixy", "ixz", "iyz"):
-            inertia.set(key, "0")
-    return ET.tostring(root, encoding="unicode")
 
 
 def generate_clutter_scene(

@@ -19,7 +19,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 
 LIFT_THRESHOLD = 0.05  # m the requested object must rise ...
 HOLD_DURATION = 1.0  # ... for at least this long (s)
-KNOCKED_OFF_DROP = 0.05  # m: another object this far below where it rested has fallen off the table
+KNOCKED_OFF_DROP = 0.05  # m: another object this far below the table top has fallen off the table
 CLOSED_WIDTH = 0.002  # m: fingers this close are shut on nothing
 LIFTED_AND_HELD = "lifted and held"  # the verdict of a success judged on the world
 HELD_BY_GRIPPER = "held: lifted with the fingers stopped on an object"  # ... judged by the gripper alone
@@ -35,7 +35,7 @@ class GraspOutcome:
     angle_error: float | None = None  # (rad), modulo the half turn about the approach axis
     picked: str | None = None  # the object that was lifted and held longest (None: nothing)
     others_lifted: tuple[str, ...] = ()  # other objects that rose LIFT_THRESHOLD or more
-    knocked_off: tuple[str, ...] = ()  # other objects that fell off the table
+    knocked_off: tuple[str, ...] = ()  # other objects that fell below the table top
 
     def as_dict(self) -> dict:
         out = {}
@@ -110,9 +110,11 @@ def pinch_error(X_OG_executed: np.ndarray, centre_O: np.ndarray, axis_O: np.ndar
 
 def judge_pick(samples: PickSamples, closed_width: float = CLOSED_WIDTH,
                X_OG_executed: np.ndarray | None = None, X_OG_reference: np.ndarray | None = None,
-               by_gripper: bool = False, errors: tuple[float | None, float | None] | None = None) -> GraspOutcome:
+               by_gripper: bool = False, errors: tuple[float | None, float | None] | None = None,
+               table_z: float = 0.0) -> GraspOutcome:
     """The verdict on the samples. `errors` (position, angle) where the caller measured them
-    against another reference (a person's pinch); else from X_OG_executed vs X_OG_reference."""
+    against another reference (a person's pinch); else from X_OG_executed vs X_OG_reference.
+    `table_z`: the table top's height (W is on it: 0)."""
     t = np.asarray(samples.times)
     widths = np.asarray(samples.widths)
     rises = {name: np.asarray(samples.heights.get(name, []), float) - z for name, z in samples.rest.items()}
@@ -121,7 +123,7 @@ def judge_pick(samples: PickSamples, closed_width: float = CLOSED_WIDTH,
     held = {name: _longest_run(t, (r >= LIFT_THRESHOLD) & not_shut) if len(r) else 0.0 for name, r in rises.items()}
     others = [n for n in rises if n != samples.target]
     others_lifted = tuple(n for n in others if len(rises[n]) and rises[n].max() >= LIFT_THRESHOLD)
-    knocked_off = tuple(n for n in others if len(rises[n]) and rises[n].min() <= -KNOCKED_OFF_DROP)
+    knocked_off = tuple(n for n in others if samples.heights.get(n) and min(samples.heights[n]) < table_z - KNOCKED_OFF_DROP)
     up = [n for n in rises if held[n] > 0.0]
     picked = max(up, key=lambda n: held[n]) if up else None
     if errors is None:
