@@ -1,10 +1,12 @@
-"""Run by tests/test_drivers.py with a Python that holds franky-control, franky-sim and drake
-(a separate environment: franky's libfranka build conflicts with nothing here, but stays out of
-the project's). Starts franky-sim, a Franka protocol server, on a loopback address; drives the
-Panda bridge (franky backend) with LCM commands as the hardware station sends them, at 100 Hz
-with wall-clock stamps, while the bridge runs at 1 kHz; prints what came back as one JSON line.
+"""Run by tests/test_drivers.py with a Python that holds franky-sim, drake and the backend's
+binding: franky-control or pylibfranka (`make test-extras` builds .venv-franky with all of them;
+the two bindings share that environment but never one process, each bundling its libfranka).
+Starts franky-sim, a Franka protocol server, on a loopback address; drives the Panda bridge
+(through the named backend, libfranka's realtime check set to ignore) with LCM commands as the
+hardware station sends them, at 100 Hz with wall-clock stamps, while the bridge runs at 1 kHz;
+prints what came back as one JSON line.
 
-usage: python tests/franky_sim_bridge.py HOST
+usage: python tests/franky_sim_bridge.py HOST [franky|pylibfranka]
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import numpy as np
 from drake import lcmt_panda_status, lcmt_schunk_wsg_command, lcmt_schunk_wsg_status
 from pydrake.lcm import DrakeLcm
 
-from graspdiagram.drivers.franka import FrankyBackend
+from graspdiagram.drivers.franka import open_panda_backend
 from graspdiagram.drivers.panda import PandaBridge
 from graspdiagram.station.hardware.clock import wall_utime
 from graspdiagram.station.hardware.panda import position_command
@@ -62,19 +64,19 @@ def run(lcm, bridge, seconds: float, command=None, stamp_age: float = 0.0, hand=
         time.sleep(max(0.0, next_tick - time.monotonic()))
 
 
-def main(host: str) -> None:
+def main(host: str, backend_name: str = "franky") -> None:
     server = subprocess.Popen([str(Path(sys.executable).parent / "franky-sim"), "-s", "mujoco", "--hostname", host],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     backend = None
     try:
         wait_for_server(host)
         lcm = DrakeLcm("memq://")
-        backend = FrankyBackend(host)
+        backend = open_panda_backend(backend_name, host)
         bridge = PandaBridge(lcm, backend)
         status, hand_status = [], []
         lcm.Subscribe("PANDA_STATUS", lambda data: status.append(lcmt_panda_status.decode(data)))
         lcm.Subscribe("PANDA_HAND_STATUS", lambda data: hand_status.append(lcmt_schunk_wsg_status.decode(data)))
-        result = {}
+        result = {"backend": type(backend).__name__}
         run(lcm, bridge, 0.3)
         lcm.HandleSubscriptions(0)
         q0 = np.array(status[-1].joint_position)
@@ -96,6 +98,10 @@ def main(host: str) -> None:
         run(lcm, bridge, 1.5, hand=(0.07, 0.0))
         lcm.HandleSubscriptions(0)
         result["hand_width_opened"] = hand_status[-1].actual_position_mm / 1000.0
+        # the longest wait between two PANDA_STATUS while the hand moved (a blocking hand call in the
+        # bridge's loop shows here, as the arm's missed cycles would)
+        stamps = np.array([message.utime for message in status[count:]]) * 1e-6
+        result["status_max_gap_s"] = float(np.max(np.diff(stamps)))
         print(json.dumps(result), flush=True)
     finally:
         if backend is not None:
@@ -105,4 +111,4 @@ def main(host: str) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    main(*sys.argv[1:3])

@@ -1,14 +1,18 @@
 """The driver bridges with fake vendor backends: drake-franka-driver's rules (expiry, control
 mode, hold), the status they publish, the grippers, a round trip with the hardware station over
-memq://, and the RealSense bridge on a recording made with librealsense's software_device."""
+memq://; each vendor backend against a peer: the Kortex backend against a fake kortex_api
+(tests/fake_kortex), the RealSense bridge on a recording made with librealsense's
+software_device, and the franky and pylibfranka backends against franky-sim (.venv-franky)."""
 
 from __future__ import annotations
 
+import importlib
 import json
 import logging
 import os
 import re
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -24,9 +28,12 @@ from pydrake.systems.lcm import LcmInterfaceSystem
 from graspdiagram.cli import main
 from graspdiagram.commands.driver import main as driver_main
 from graspdiagram.drivers.backends import ArmMeasurement, GripperMeasurement
+from graspdiagram.drivers.franka import FRANKA_BACKENDS, PANDA_BACKENDS
 from graspdiagram.drivers.gen3 import GEN3_SPEED_LIMITS, Gen3Bridge
+from graspdiagram.drivers.kortex import STROKE, KortexBackend, wrap
 from graspdiagram.drivers.panda import POSITION_MODE, PandaBridge
 from graspdiagram.drivers.rate_limit import RateLimiter
+from graspdiagram.errors import DriverError
 from graspdiagram.scenario import Scenario, without_cameras
 from graspdiagram.station import ports
 from graspdiagram.station.arms import arm_spec
@@ -243,6 +250,174 @@ def test_the_gen3_bridge_without_kortex_says_how_to_install_it(capsys):
     assert "kortex_api" in err and "protobuf 3.20" in err and "venv" in err
 
 
+# -- the Gen3 bridge's Kortex backend against a fake kortex_api (Kinova's wheel is not on PyPI) --
+
+FAKE_KORTEX = Path(__file__).resolve().parent / "fake_kortex"
+GEN3_IP = "127.0.0.9"  # the fake opens no socket; a loopback address all the same
+
+
+@pytest.fixture
+def fake_arm(monkeypatch):
+    """kortex_api importable from tests/fake_kortex for one test; its fake arm (kortex_api._fake)."""
+    monkeypatch.syspath_prepend(str(FAKE_KORTEX))
+    arm = importlib.import_module("kortex_api._fake").reset(users={("operator", "s3cret")})
+    yield arm
+    for name in [m for m in sys.modules if m == "kortex_api" or m.startswith("kortex_api.")]:
+        del sys.modules[name]  # the next test sees no kortex_api again
+
+
+def wsg_command(width_mm, force) -> lcmt_schunk_wsg_command:
+    message = lcmt_schunk_wsg_command()
+    message.target_position_mm, message.force = float(width_mm), float(force)
+    return message
+
+
+def test_the_gen3_bridge_drives_kortex_through_lcm(fake_arm):
+    backend = KortexBackend(GEN3_IP, "operator", "s3cret")
+    # two sessions with the credentials: Base over TCP 10000, BaseCyclic over UDP 10001
+    assert fake_arm.called("TCPTransport.connect") == [{"ip": GEN3_IP, "port": 10000}]
+    assert fake_arm.called("UDPTransport.connect") == [{"ip": GEN3_IP, "port": 10001}]
+    assert [r["error_callback"] for r in fake_arm.called("RouterClient")] == ["RouterClient.basicErrorCallback"] * 2
+    sessions = fake_arm.called("SessionManager.CreateSession")
+    assert [(c["transport"], c["username"], c["password"]) for c in sessions] == [
+        ("TCP", "operator", "s3cret"), ("UDP", "operator", "s3cret")]
+    assert all(c["session_inactivity_timeout"] == 60000 and c["connection_inactivity_timeout"] == 2000
+               for c in sessions)
+    assert fake_arm.called("BaseClient") == [{"transport": "TCP"}]
+    assert fake_arm.called("BaseCyclicClient") == [{"transport": "UDP"}]
+    assert fake_arm.called("BaseClient.SetServoingMode")[0]["request"] == {"servoing_mode": 2}  # SINGLE_LEVEL
+
+    now = [NOW]
+    lcm = DrakeLcm("memq://")
+    bridge = Gen3Bridge(lcm, backend, clock=lambda: now[0])
+    status = Inbox(lcm, "KINOVA_GEN3_STATUS", lcmt_jaco_status)
+    gripper_status = Inbox(lcm, "ROBOTIQ_2F85_STATUS", lcmt_schunk_wsg_status)
+    bridge.tick()
+    lcm.HandleSubscriptions(0)
+    # BaseCyclic feedback into lcmt_jaco_status: degrees (0-360) -> radians in [-pi, pi), torques as measured
+    q0 = wrap(np.radians(fake_arm.position_deg))
+    assert np.allclose(status.messages[-1].joint_position, q0) and q0[3] == pytest.approx(np.radians(230.0 - 360.0))
+    assert np.allclose(status.messages[-1].joint_torque, fake_arm.torque)
+    assert status.messages[-1].utime == int(NOW * 1e6)
+    assert fake_arm.called("BaseClient.SendJointSpeedsCommand") == [] and fake_arm.called("BaseClient.Stop") == []
+
+    # a fresh command: joint speeds in deg/s, ids 0-6, within the Gen3's limits; the arm moves
+    v = np.array([0.1, -0.2, 5.0, 0.0, -5.0, 0.3, 0.0])
+    lcm.Publish("KINOVA_GEN3_COMMAND", gen3_command(v, now[0] * 1e6).encode())
+    lcm.HandleSubscriptions(0)
+    bridge.tick()
+    sent = fake_arm.called("BaseClient.SendJointSpeedsCommand")[-1]
+    assert sent["transport"] == "TCP"
+    speeds = sent["request"]["joint_speeds"]
+    assert [s["joint_identifier"] for s in speeds] == list(range(7)) and all(s["duration"] == 0 for s in speeds)
+    expected = np.clip(v, -np.array(GEN3_SPEED_LIMITS), GEN3_SPEED_LIMITS)
+    assert np.allclose([s["value"] for s in speeds], np.degrees(expected))
+    for _ in range(5):
+        bridge.tick()  # the command is still fresh: the same speeds each tick
+        now[0] += 0.01
+    lcm.HandleSubscriptions(0)
+    assert len(fake_arm.called("BaseClient.SendJointSpeedsCommand")) == 6
+    moved = np.array(status.messages[-1].joint_position) - q0
+    assert np.allclose(moved, expected * 0.01 * 5, atol=1e-9)  # 5 feedback steps of 10 ms at those speeds
+    assert np.allclose(status.messages[-1].joint_velocity, expected)
+
+    # the command goes stale: one Stop (zero speed), then nothing more is sent
+    now[0] += 0.15
+    for _ in range(3):
+        bridge.tick()
+    assert bridge.condition.text == "zero speed: stale command"
+    assert len(fake_arm.called("BaseClient.Stop")) == 1 and len(fake_arm.called("BaseClient.SendJointSpeedsCommand")) == 6
+    assert fake_arm.speed_deg == [0.0] * 7
+
+    # the 2F-85: one position command (a 0-1 closing fraction), its feedback back as a width
+    for _ in range(10):
+        lcm.Publish("ROBOTIQ_2F85_COMMAND", wsg_command(20.0, 30.0).encode())  # the station repeats it
+        lcm.HandleSubscriptions(0)
+        now[0] += 0.02
+        bridge.tick()
+    lcm.HandleSubscriptions(0)
+    [grip] = fake_arm.called("BaseClient.SendGripperCommand")
+    finger = grip["request"]["gripper"]["finger"]
+    assert grip["request"]["mode"] == 3 and [f["finger_identifier"] for f in finger] == [1]  # GRIPPER_POSITION
+    assert finger[0]["value"] == pytest.approx(1.0 - 0.020 / STROKE)
+    assert gripper_status.messages[-1].actual_position_mm == pytest.approx(20.0, abs=0.01)
+
+    backend.close()
+    backend.close()  # a second close does nothing
+    tail = fake_arm.names()[-5:]
+    assert tail == ["BaseClient.Stop", "SessionManager.CloseSession", "SessionManager.CloseSession",
+                    "TCPTransport.disconnect", "UDPTransport.disconnect"]
+    assert fake_arm.sessions == {} and all(c["timeout_ms"] == 1000 for c in fake_arm.called("SessionManager.CloseSession"))
+
+
+def test_a_kortex_error_stops_the_gen3_and_says_which_call_failed(fake_arm, caplog):
+    from kortex_api.autogen.messages import Errors_pb2
+    from kortex_api.Exceptions.KServerException import KServerException
+
+    backend = KortexBackend(GEN3_IP, "operator", "s3cret")
+    lcm = DrakeLcm("memq://")
+    bridge = Gen3Bridge(lcm, backend, clock=lambda: NOW)
+    lcm.Publish("KINOVA_GEN3_COMMAND", gen3_command(np.full(7, 0.2), NOW * 1e6).encode())
+    lcm.HandleSubscriptions(0)
+    bridge.tick()
+    assert fake_arm.speed_deg == pytest.approx([np.degrees(0.2)] * 7)
+    # the arm refuses a gripper command: logged, the arm goes on (as with the Franka Hand)
+    fake_arm.fail_on("BaseClient.SendGripperCommand", KServerException(Errors_pb2.ERROR_DEVICE, Errors_pb2.INVALID_PARAM,
+                                                                       "no gripper on the tool port"))
+    lcm.Publish("ROBOTIQ_2F85_COMMAND", wsg_command(10.0, 20.0).encode())
+    lcm.HandleSubscriptions(0)
+    with caplog.at_level(logging.ERROR, logger="graspdiagram.drivers"):
+        bridge.tick()
+    assert any("gripper command" in r.getMessage() and "INVALID_PARAM" in r.getMessage() for r in caplog.records)
+    assert bridge.condition.text == "running"
+    # the arm faults mid-motion: the joint speed command raises, the bridge stops the arm and says why
+    fake_arm.fail_on("BaseClient.SendJointSpeedsCommand",
+                     KServerException(Errors_pb2.ERROR_DEVICE, Errors_pb2.ROBOT_IN_FAULT, "actuator 3 in fault"))
+    stops = len(fake_arm.called("BaseClient.Stop"))
+    with pytest.raises(DriverError) as err:
+        bridge.tick()
+    problem = err.value.problem
+    assert "Base.SendJointSpeedsCommand" in problem and "actuator 3 in fault" in problem
+    assert "error code 3, sub-code 22" in problem and "the arm was sent Stop" in problem
+    assert "Web App" in err.value.fix
+    assert len(fake_arm.called("BaseClient.Stop")) == stops + 1 and fake_arm.speed_deg == [0.0] * 7
+    backend.close()
+    assert fake_arm.sessions == {} and fake_arm.names()[-2:] == ["TCPTransport.disconnect", "UDPTransport.disconnect"]
+
+
+def test_driver_gen3_ends_with_a_clear_error_when_the_session_drops(fake_arm, capsys):
+    fake_arm.drop_sessions(after_refreshes=5)
+    code = driver_main(["gen3", "--ip", GEN3_IP, "--username", "operator", "--password", "s3cret",
+                        "--lcm-url", "memq://", "--duration", "2"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "error: the Gen3's Kortex call BaseCyclic.RefreshFeedback failed" in err and "INVALID_SESSION" in err
+    assert "Stop failed too" in err and "fix:" in err  # a lapsed session refuses the Stop as well
+    assert fake_arm.refreshes == 6  # 1 at opening, 4 in the loop, the one that failed: the loop ended there
+    names = fake_arm.names()
+    assert names[-2:] == ["TCPTransport.disconnect", "UDPTransport.disconnect"]  # closed what could be closed
+    assert names.count("SessionManager.CloseSession") == 2
+
+
+def test_driver_gen3_runs_and_closes_against_the_fake_arm(fake_arm, capsys):
+    assert driver_main(["gen3", "--ip", GEN3_IP, "--username", "operator", "--password", "s3cret",
+                        "--lcm-url", "memq://", "--duration", "0.2"]) == 0
+    out = capsys.readouterr().out
+    cycles = int(re.search(r"stopped after (\d+) cycles", out).group(1))
+    assert 5 <= cycles <= 21 and fake_arm.refreshes == cycles + 1  # 100 Hz for 0.2 s, plus the opening read
+    assert fake_arm.called("BaseClient.SendJointSpeedsCommand") == []  # no command came: zero speed
+    assert fake_arm.sessions == {} and fake_arm.names()[-1] == "UDPTransport.disconnect"
+
+
+def test_wrong_kortex_credentials_give_a_clear_error_and_leave_nothing_open(fake_arm):
+    with pytest.raises(DriverError) as err:
+        KortexBackend(GEN3_IP, "operator", "wrong")
+    assert f"Kortex session with the Gen3 at {GEN3_IP} as 'operator'" in err.value.problem
+    assert "INVALID_PASSWORD" in err.value.problem and "--password" in err.value.fix
+    assert fake_arm.sessions == {} and fake_arm.names()[-1] == "TCPTransport.disconnect"
+    assert fake_arm.called("UDPTransport.connect") == []  # it stopped at the first refusal
+
+
 class BridgeTicker(LeafSystem):
     """Ticks a bridge every `period` of simulated time (the bridge's loop, in one process)."""
 
@@ -388,25 +563,46 @@ def test_driver_realsense_plays_a_recording_from_the_command_line(tmp_path, caps
 
 # -- the Panda bridge against franky-sim, a Franka protocol server this project did not write --
 
-FRANKY_PYTHON = os.environ.get("GRASPDIAGRAM_FRANKY_PYTHON", "")
-FRANKY_REASON = ("set GRASPDIAGRAM_FRANKY_PYTHON to a Python holding franky-control, franky-sim and drake, kept apart "
-                 "from the project's environment: python3 -m venv /tmp/franky && /tmp/franky/bin/pip install "
-                 "franky-sim franky-control drake==1.51.1")
+ROOT = Path(__file__).resolve().parent.parent
+# franky-sim, franky-control, pylibfranka and drake, apart from the project's environment (`make test-extras`)
+FRANKY_PYTHON = Path(os.environ.get("GRASPDIAGRAM_FRANKY_PYTHON") or ROOT / ".venv-franky" / "bin" / "python")
+FRANKY_REASON = (f"no Python with franky-sim at {FRANKY_PYTHON}: `make test-extras` builds .venv-franky "
+                 "(franky-sim, franky-control, pylibfranka, drake==1.51.1), or set GRASPDIAGRAM_FRANKY_PYTHON to one")
 
 
-@pytest.mark.skipif(not (FRANKY_PYTHON and Path(FRANKY_PYTHON).is_file()), reason=FRANKY_REASON)
-def test_the_panda_bridge_moves_franky_sim_through_lcm_and_holds_on_stale_commands():
-    root = Path(__file__).resolve().parent.parent
-    done = subprocess.run([FRANKY_PYTHON, str(root / "tests" / "franky_sim_bridge.py"), "127.0.0.7"],
-                          env={**os.environ, "PYTHONPATH": str(root)}, capture_output=True, text=True, timeout=120)
+def franky_python_has(module: str) -> bool:
+    check = f"import importlib.util, sys; sys.exit(importlib.util.find_spec({module!r}) is None)"
+    return subprocess.run([str(FRANKY_PYTHON), "-c", check], capture_output=True, timeout=60).returncode == 0
+
+
+# each backend on its own loopback address (franky-sim's ports are fixed: 1337 arm, 1338 hand)
+@pytest.mark.parametrize("backend, package, host", [("franky", "franky-control", "127.0.0.7"),
+                                                    ("pylibfranka", "pylibfranka", "127.0.0.6")])
+def test_the_panda_bridge_moves_franky_sim_through_lcm_and_holds_on_stale_commands(backend, package, host):
+    if not FRANKY_PYTHON.is_file():
+        pytest.skip(FRANKY_REASON)
+    module = FRANKA_BACKENDS[backend][0]
+    if not franky_python_has("franky_sim") or not franky_python_has(module):
+        pytest.skip(f"{FRANKY_PYTHON} lacks franky-sim or {package}: {FRANKY_REASON}")
+    done = subprocess.run([str(FRANKY_PYTHON), str(ROOT / "tests" / "franky_sim_bridge.py"), host, backend],
+                          env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
     result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert result["backend"] == PANDA_BACKENDS[backend].__name__
     q0, target = np.array(result["q0"]), np.array(result["target"])
     assert result["hold_condition"] == "holding: no command yet"
     assert result["move_condition"] == "running" and np.allclose(result["desired_moved"], target)
     assert np.max(np.abs(np.array(result["q_moved"]) - target)) < 0.005  # the simulated robot got there
     assert np.max(np.abs(np.array(result["q_moved"]) - q0)) > 0.09
-    assert result["control_mode"] == POSITION_MODE and result["status_rate_hz"] > 500
+    assert result["control_mode"] == POSITION_MODE
+    # pylibfranka's joint position control runs throughout (kMove); franky's motion ends at the target (kIdle)
+    assert result["robot_mode"] == (lcmt_panda_status.kIdle if backend == "franky" else lcmt_panda_status.kMove)
+    # franky paces the loop at 1 kHz; pylibfranka's readOnce waits for franky-sim's next state, which
+    # on two shared cores comes at 500-900 Hz. Either way the loop must not stall while the hand moves
+    # (pylibfranka's Gripper.move holds the GIL for the whole motion, 0.5 s here: in a thread of the
+    # bridge's process that made 125 Hz); a loaded machine alone gives gaps up to about 0.1 s
+    assert result["status_rate_hz"] > (500 if backend == "franky" else 300)
+    assert result["status_max_gap_s"] < 0.3
     assert abs(result["hand_width_closed"] - 0.02) < 0.002 and abs(result["hand_width_opened"] - 0.07) < 0.002
     # commands stamped 0.2 s ago asked for joint 1 to go 0.3 rad further: not executed, the arm held
     assert result["stale_condition"] == "holding: stale command"

@@ -151,13 +151,15 @@ def test_tracker_system_outputs_the_hand_of_a_photo(photos):
     from graspdiagram.perception.hands.system import MediaPipeHandTrackerSystem
 
     rgb = read_rgb(photos[0])
-    system = MediaPipeHandTrackerSystem()
+    from graspdiagram.offload import OffloadConfig
+
+    system = MediaPipeHandTrackerSystem(offload=OffloadConfig())  # no latency modelled
     context = system.CreateDefaultContext()
     image = ImageRgba8U(rgb.shape[1], rgb.shape[0])
     image.mutable_data[:, :, :3] = rgb
     image.mutable_data[:, :, 3] = 255
     system.GetInputPort("color_image").FixValue(context, image)
     assert system.GetOutputPort("hand_landmarks").Eval(context) == []  # before any update
-    system.ExecuteInitializationEvents(context)
+    system.ExecuteForcedEvents(context, publish=False)
     hands = system.GetOutputPort("hand_landmarks").Eval(context)
     assert len(hands) == 1 and hands[0].pixels.shape == (21, 2)

@@ -6,6 +6,8 @@ from pydrake.systems.analysis import Simulator
 
 from graspdiagram.learning.cpcvv import voting
 from graspdiagram.learning.cpcvv.match import MatchScores
+from graspdiagram.offload import OffloadConfig
+from graspdiagram.perception.segmentation.system import SegmentedFrame
 from graspdiagram.perception.matcher_system import (
     InMemorySupport,
     MatchStatus,
@@ -76,9 +78,12 @@ def store():
     return InMemorySupport([_learned("mug", RED), _learned("spoon", GREEN), _learned("toy", BLUE)])
 
 
+AT_ONCE = OffloadConfig()  # no latency modelled
+
+
 def _run(system, segments, target, steps=1):
     context = system.CreateDefaultContext()
-    system.GetInputPort("segments").FixValue(context, segments)
+    system.GetInputPort("segmented").FixValue(context, SegmentedFrame(look=3, segments=tuple(segments)))
     system.GetInputPort("target_object").FixValue(context, target)
     sim = Simulator(system, context)
     sim.AdvanceTo(steps * system.matcher.config.period_s * 0.99)
@@ -87,11 +92,11 @@ def _run(system, segments, target, steps=1):
 
 def test_picks_the_matching_segment_and_reports_its_rotation(store):
     fake = ColourMatcher()
-    system = MatcherSystem(Matcher(store, fake))
+    system = MatcherSystem(Matcher(store, fake), offload=AT_ONCE)
     segments = [_segment(GREEN), _segment(ORANGE), _segment(RED, angle=np.radians(40))]
     ctx = _run(system, segments, "mug")
     result = system.GetOutputPort("match").Eval(ctx)
-    assert result.found and result.status is MatchStatus.FOUND
+    assert result.found and result.status is MatchStatus.FOUND and result.look == 3  # the frame it scored
     assert result.segment_index == 2
     best = system.GetOutputPort("best_segment").Eval(ctx)  # Drake hands out a copy
     np.testing.assert_array_equal(best.crop_rgb, segments[2].crop_rgb)
@@ -105,7 +110,7 @@ def test_picks_the_matching_segment_and_reports_its_rotation(store):
 
 
 def test_absent_object_is_a_typed_not_found(store):
-    system = MatcherSystem(Matcher(store, ColourMatcher()))
+    system = MatcherSystem(Matcher(store, ColourMatcher()), offload=AT_ONCE)
     ctx = _run(system, [_segment(GREEN), _segment(ORANGE)], "toy")
     result = system.GetOutputPort("match").Eval(ctx)
     assert not result.found and result.status is MatchStatus.BELOW_THRESHOLD
@@ -143,7 +148,7 @@ def test_features_are_cached_in_the_provider_and_reused(store):
 
 def test_unchanged_inputs_are_not_matched_again(store):
     fake = ColourMatcher()
-    system = MatcherSystem(Matcher(store, fake))
+    system = MatcherSystem(Matcher(store, fake), offload=AT_ONCE)
     _run(system, [_segment(RED)], "mug", steps=4)
     assert fake.match_calls == 1
 

@@ -150,39 +150,47 @@ def test_cluttered_scenes_reach_the_benchmarked_mask_quality(clutter, segmenter)
     assert np.median(pooled) >= 0.95, pooled
 
 
-def test_segmenter_system_holds_segments_in_state(touching, segmenter):
+def _segmenter_system(segmenter, intrinsics, h, w, color=None, depth=None):
     from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
+    from graspdiagram.offload import OffloadConfig
     from graspdiagram.perception.segmentation.system import SegmenterSystem
 
-    h, w = touching.depth.shape
-    system = SegmenterSystem(segmenter, touching.intrinsics, period=0.1)
+    system = SegmenterSystem(segmenter, intrinsics, period=0.1, offload=OffloadConfig())  # no latency modelled
     context = system.CreateDefaultContext()
-    color = ImageRgba8U(w, h)
-    color.mutable_data[:, :, :3] = touching.color
-    depth = ImageDepth32F(w, h)
-    depth.mutable_data[:, :, 0] = touching.depth
-    system.GetInputPort("color_image").FixValue(context, color)
-    system.GetInputPort("depth_image").FixValue(context, depth)
+    image = ImageRgba8U(w, h)
+    if color is not None:
+        image.mutable_data[:, :, :3] = color
+    d = ImageDepth32F(w, h)
+    if depth is not None:
+        d.mutable_data[:, :, 0] = depth
+    system.GetInputPort("color_image").FixValue(context, image)
+    system.GetInputPort("depth_image").FixValue(context, d)
+    return system, context
+
+
+def test_segmenter_system_holds_segments_in_state(touching, segmenter):
+    h, w = touching.depth.shape
+    system, context = _segmenter_system(segmenter, touching.intrinsics, h, w, touching.color, touching.depth)
+    system.GetInputPort("look").FixValue(context, 0)
     assert system.GetOutputPort("segments").Eval(context) == []
-    system.ExecuteInitializationEvents(context)
+    system.ExecuteForcedEvents(context, publish=False)
     out = system.GetOutputPort("segments").Eval(context)
     direct = segmenter.segment(touching.color, touching.depth, touching.intrinsics)
     assert len(out) == len(direct) >= 2
     assert all((a.mask == b.mask).all() for a, b in zip(out, direct))
+    frame = system.GetOutputPort("segmented").Eval(context)
+    assert frame.look == 0 and np.array_equal(frame.depth, touching.depth) and not frame.depth.flags.writeable
     # with a prompt, one segment
     gt = list(touching.object_masks(1).values())[0]
     v, u = np.nonzero(gt)
     system.GetInputPort("prompt_points").FixValue(context, np.array([[u.mean(), v.mean()]]))
-    system.ExecuteInitializationEvents(context)
+    system.GetInputPort("look").FixValue(context, 1)
+    system.ExecuteForcedEvents(context, publish=False)
     assert len(system.GetOutputPort("segments").Eval(context)) == 1
 
 
-def test_segmenter_system_segments_once_per_enable_and_holds_nothing_while_disabled(touching):
-    from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
-
-    from graspdiagram.perception.segmentation.system import SegmenterSystem
-
+def test_segmenter_system_segments_once_per_look(touching):
     class Counting:
         calls = 0
 
@@ -191,24 +199,19 @@ def test_segmenter_system_segments_once_per_enable_and_holds_nothing_while_disab
             return [f"segment of look {Counting.calls}"]
 
     h, w = touching.depth.shape
-    system = SegmenterSystem(Counting(), touching.intrinsics, period=0.1)
-    context = system.CreateDefaultContext()
-    system.GetInputPort("color_image").FixValue(context, ImageRgba8U(w, h))
-    system.GetInputPort("depth_image").FixValue(context, ImageDepth32F(w, h))
-    enabled = system.GetInputPort("enabled")
-    enabled.FixValue(context, False)
+    system, context = _segmenter_system(Counting(), touching.intrinsics, h, w)
+    look = system.GetInputPort("look")
+    look.FixValue(context, -1)  # not looking
     for _ in range(3):
-        system.ExecuteInitializationEvents(context)
+        system.ExecuteForcedEvents(context, publish=False)
     assert Counting.calls == 0 and system.GetOutputPort("segments").Eval(context) == []
-    enabled.FixValue(context, True)
+    look.FixValue(context, 4)
     for _ in range(3):
-        system.ExecuteInitializationEvents(context)
+        system.ExecuteForcedEvents(context, publish=False)
     assert Counting.calls == 1 and system.GetOutputPort("segments").Eval(context) == ["segment of look 1"]
-    enabled.FixValue(context, False)
-    system.ExecuteInitializationEvents(context)
-    assert system.GetOutputPort("segments").Eval(context) == []
-    enabled.FixValue(context, True)
-    system.ExecuteInitializationEvents(context)
+    assert system.GetOutputPort("segmented").Eval(context).look == 4  # the look it answers
+    look.FixValue(context, 5)
+    system.ExecuteForcedEvents(context, publish=False)
     assert Counting.calls == 2 and system.GetOutputPort("segments").Eval(context) == ["segment of look 2"]
 
 

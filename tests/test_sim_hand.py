@@ -122,16 +122,18 @@ def test_sim_tracker_system_in_a_diagram(demo):
     context = diagram.CreateDefaultContext()
     set_hand_pose(plant, plant.GetMyMutableContextFromRoot(context), hand,
                   default_poser().pose_for(demo.target))
-    diagram.ExecuteInitializationEvents(context)
-    (seen,) = tracker.GetOutputPort("hand_landmarks").Eval(tracker.GetMyContextFromRoot(context))
-    assert np.allclose(seen.pixels, demo.hands[0].pixels, atol=1e-6)
-    # switched off (the supervisor waits for no grasp): nothing tracked, nothing held
     tracker_context = tracker.GetMyMutableContextFromRoot(context)
+    tracker.ExecuteForcedEvents(tracker_context, publish=False)
+    (seen,) = tracker.GetOutputPort("hand_landmarks").Eval(tracker_context)
+    assert np.allclose(seen.pixels, demo.hands[0].pixels, atol=1e-6)
+    asked = tracker.GetOutputPort("result").Eval(tracker_context).sequence
+    # switched off (the supervisor waits for no grasp): nothing more is tracked
     tracker.GetInputPort("enabled").FixValue(tracker_context, False)
-    diagram.ExecuteInitializationEvents(context)
-    assert tracker.GetOutputPort("hand_landmarks").Eval(tracker_context) == []
+    tracker.ExecuteForcedEvents(tracker_context, publish=False)
+    assert tracker.GetOutputPort("result").Eval(tracker_context).sequence == asked
     tracker.GetInputPort("enabled").FixValue(tracker_context, True)
-    diagram.ExecuteInitializationEvents(context)
+    tracker.ExecuteForcedEvents(tracker_context, publish=False)
+    assert tracker.GetOutputPort("result").Eval(tracker_context).sequence == asked + 1
     assert len(tracker.GetOutputPort("hand_landmarks").Eval(tracker_context)) == 1
 
 

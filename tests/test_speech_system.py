@@ -14,7 +14,8 @@ from graspdiagram.language.espeak import espeak_path, synthesize
 from graspdiagram.language.asr import Recognizer, Transcript
 from graspdiagram.language.audio import AudioClip
 from graspdiagram.language.interpret import ConfirmConfig
-from graspdiagram.language.speech_system import CommandInterpreter, SpeechRecognizer
+from graspdiagram.language.speech_system import SPEECH_LATENCY_S, CommandInterpreter, SpeechRecognizer
+from graspdiagram.offload import OffloadConfig
 from graspdiagram.store import ObjectStore
 from graspdiagram.values import LearnedObject
 
@@ -41,6 +42,9 @@ def test_scripted_recognizer_is_a_recognizer():
     assert isinstance(ScriptedRecognizer({}), Recognizer)
 
 
+AT_ONCE = OffloadConfig()  # no latency modelled: a result is visible at the update that asks
+
+
 def _update(system, context):
     """Runs the system's update now (what a periodic event does in a simulation)."""
     system.ExecuteForcedEvents(context, publish=False)
@@ -48,7 +52,7 @@ def _update(system, context):
 
 def test_speech_recognizer_updates_once_per_new_clip():
     fake = ScriptedRecognizer({1: "robot, learn the mug", 2: "pick up the mug"})
-    system = SpeechRecognizer(fake)
+    system = SpeechRecognizer(fake, offload=AT_ONCE)
     context = system.CreateDefaultContext()
     audio_port = system.GetInputPort("audio")
     out = system.GetOutputPort("transcript")
@@ -72,7 +76,7 @@ def test_speech_recognizer_updates_once_per_new_clip():
 
 def test_speech_recognizer_turns_bad_audio_into_an_error_transcript():
     fake = ScriptedRecognizer({})
-    system = SpeechRecognizer(fake)
+    system = SpeechRecognizer(fake, offload=AT_ONCE)
     context = system.CreateDefaultContext()
     system.GetInputPort("audio").FixValue(
         context, AbstractValue.Make(AudioClip(np.zeros(16000, np.float32), 16000, sequence=4)))
@@ -149,11 +153,14 @@ def test_diagram_with_the_hotwords_loop_simulates(store):
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     diagram.GetInputPort("audio").FixValue(context, AbstractValue.Make(AudioClip(speechlike(), 16000, sequence=1)))
-    simulator.AdvanceTo(0.2)
+    # the transcript comes out the modelled latency after the clip, whatever the machine's speed
+    simulator.AdvanceTo(SPEECH_LATENCY_S - 0.05)
+    assert diagram.GetOutputPort("command").Eval(context).sequence == -1
+    simulator.AdvanceTo(SPEECH_LATENCY_S + 0.1)
     got = diagram.GetOutputPort("command").Eval(context)
     assert (got.intent, got.object, got.sequence) == ("learn", "stapler", 1)
     diagram.GetInputPort("audio").FixValue(context, AbstractValue.Make(AudioClip(speechlike(), 16000, sequence=2)))
-    simulator.AdvanceTo(0.4)
+    simulator.AdvanceTo(2 * SPEECH_LATENCY_S + 0.3)
     got = diagram.GetOutputPort("command").Eval(context)
     assert (got.intent, got.match, got.sequence) == ("pick", "spoon", 2)
     assert fake.calls[-1][1] == ["screwdriver", "toy", "spoon"]  # the store's names reached the recognizer
@@ -175,7 +182,7 @@ def test_real_whisper_in_the_diagram(store):
     clip = synthesize("please robot, pick up the screwdriver", "en-us", 160)
     speech.GetInputPort("audio").FixValue(speech.GetMyContextFromRoot(context),
                                           AbstractValue.Make(AudioClip(clip.samples, clip.rate, sequence=1)))
-    simulator.AdvanceTo(0.1)
+    simulator.AdvanceTo(SPEECH_LATENCY_S + 0.1)
     got = interpreter.GetOutputPort("command").Eval(interpreter.GetMyContextFromRoot(context))
     assert (got.intent, got.match, got.ok) == ("pick", "screwdriver", True), got
 

@@ -2,6 +2,7 @@
 a scripted stand-in answers its motion commands and chooses what the camera sees at each view)."""
 
 import logging
+from dataclasses import replace
 
 import numpy as np
 from pydrake.math import RigidTransform
@@ -9,7 +10,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
-from graspdiagram.imitation.messages import Motion, MotionStatus, Result
+from graspdiagram.errors import GraspDiagramError
+from graspdiagram.imitation.messages import Motion, MotionStatus, Result, plan_requested
 from graspdiagram.imitation.registrar import store_registrar
 from graspdiagram.imitation.supervisor import SupervisorConfig, TaskSupervisor
 from graspdiagram.language.interpret import Interpretation
@@ -21,7 +23,8 @@ from graspdiagram.perception.matcher_system import (
     MatchResult,
     MatchStatus,
 )
-from graspdiagram.perception.segmentation.system import SegmenterSystem
+from graspdiagram.offload import RequestedWork, WorkResult, WorkStatus
+from graspdiagram.perception.segmentation.system import SegmentedFrame, SegmenterSystem
 from graspdiagram.store import ObjectStore
 from graspdiagram.values import HandLandmarks
 from tests.box_scenes import (
@@ -55,19 +58,25 @@ def _image(rgb, depth):
 
 
 class Rig:
-    """The supervisor alone; `views[i]` says whether the hammer is in view at view i (0: observe)."""
+    """The supervisor alone; `views[i]` says whether the hammer is in view at view i (0: observe).
+    The rig answers as the systems around it would: the segmenter and the Matcher for the look
+    asked, the hand tracker with the hands in view now, the Registrar and the grasp planner for
+    the work asked (each at once: no latency)."""
 
     def __init__(self, registrar=None, config=None, views=(True,), motion_ok=True, shape=HAMMER):
         self.hammer = learned_hammer(object_pose(0.45, 0.0, 0.3), camera_above((0.45, 0.0), 0.6), X_OtrueG)
         self.registered = []
-        self.sup = TaskSupervisor(InMemorySupport([self.hammer]), registrar or self._registrar,
-                                  INTRINSICS, config or SupervisorConfig(scan_poses=3, grasp_timeout_s=2.0))
+        self.registrar = registrar or self._registrar
+        self.sup = TaskSupervisor(InMemorySupport([self.hammer]), INTRINSICS,
+                                  config or SupervisorConfig(scan_poses=3, grasp_timeout_s=2.0))
         self.sim = Simulator(self.sup)
         self.ctx = self.sim.get_mutable_context()
         self.views, self.motion_ok, self.hands, self.shape = list(views), motion_ok, [], shape
-        self.commands, self.seq, self._seen = [], 0, {}
+        self.commands, self.seq, self._seen, self._tracked = [], 0, {}, 0
         for port, value in (("command", Interpretation()), ("match", MatchResult(MatchStatus.NO_TARGET)),
-                            ("motion_status", MotionStatus())):
+                            ("motion_status", MotionStatus()), ("segmented", SegmentedFrame()),
+                            ("hand_result", WorkResult()), ("registration_result", WorkResult()),
+                            ("plan_result", WorkResult())):
             self._fix(port, value)
         self._see(0)
 
@@ -82,13 +91,29 @@ class Rig:
         if view not in self._seen:
             self._seen[view] = self._render(view)
         color, d, X_WC, segments, match = self._seen[view]
+        t = self.ctx.get_time()
         self._fix("color_image", color)
         self._fix("depth_image", d)
         self._fix("camera_pose", RigidTransform(X_WC))
-        self._fix("segments", segments)
+        look = self.out("look")
+        self._fix("segmented", SegmentedFrame(look, t, tuple(segments), d.data[:, :, 0], d.data[:, :, 0], X_WC))
         target = self.out("target_object")
-        self._fix("match", match if target == "hammer" else MatchResult(MatchStatus.NO_TARGET))
-        self._fix("hand_landmarks", list(self.hands))
+        self._fix("match", replace(match if target == "hammer" else MatchResult(MatchStatus.NO_TARGET), look=look))
+        self._tracked += 1
+        self._fix("hand_result", WorkResult(WorkStatus.DONE, self._tracked, t, t, list(self.hands)))
+        self._answer("registration_request", "registration_result", self.registrar)
+        self._answer("plan_request", "plan_result", plan_requested)
+
+    def _answer(self, asked: str, answered: str, work):
+        request = self.out(asked)
+        if request is None or self.sup.GetInputPort(answered).Eval(self.ctx).sequence == request.sequence:
+            return
+        t = self.ctx.get_time()
+        try:
+            result = WorkResult(WorkStatus.DONE, request.sequence, request.time, t, work(request.inputs))
+        except GraspDiagramError as err:
+            result = WorkResult(WorkStatus.FAILED, request.sequence, request.time, t, reason=f"{err.problem}; {err.fix}")
+        self._fix(answered, result)
 
     def _render(self, view: int):
         present = view < len(self.views) and self.views[view]
@@ -296,20 +321,28 @@ def test_the_size_cue_turns_away_a_look_alike_one_and_a_half_times_longer():
 def test_the_ports_connect_to_the_perception_systems_in_one_diagram():
     support = InMemorySupport([])
     builder = DiagramBuilder()
-    sup = builder.AddSystem(TaskSupervisor(support, lambda req: None, INTRINSICS))
+    sup = builder.AddSystem(TaskSupervisor(support, INTRINSICS))
     matcher = builder.AddSystem(MatcherSystem(Matcher(support, matcher=object())))
     segmenter = builder.AddSystem(SegmenterSystem(object(), INTRINSICS))
     hands = builder.AddSystem(MediaPipeHandTrackerSystem(INTRINSICS, tracker=object()))
-    builder.Connect(segmenter.GetOutputPort("segments"), sup.GetInputPort("segments"))
-    builder.Connect(segmenter.GetOutputPort("segments"), matcher.GetInputPort("segments"))
+    registrar = builder.AddSystem(RequestedWork("registrar", lambda req: None, 0.05))
+    planner = builder.AddSystem(RequestedWork("planner", plan_requested, 0.05))
+    builder.Connect(segmenter.GetOutputPort("segmented"), sup.GetInputPort("segmented"))
+    builder.Connect(sup.GetOutputPort("look"), segmenter.GetInputPort("look"))
+    builder.Connect(segmenter.GetOutputPort("segmented"), matcher.GetInputPort("segmented"))
     builder.Connect(sup.GetOutputPort("target_object"), matcher.GetInputPort("target_object"))
     builder.Connect(matcher.GetOutputPort("match"), sup.GetInputPort("match"))
-    builder.Connect(hands.GetOutputPort("hand_landmarks"), sup.GetInputPort("hand_landmarks"))
+    builder.Connect(hands.GetOutputPort("result"), sup.GetInputPort("hand_result"))
+    builder.Connect(sup.GetOutputPort("track_hands"), hands.GetInputPort("enabled"))
+    for work, asked, answered in ((registrar, "registration_request", "registration_result"),
+                                  (planner, "plan_request", "plan_result")):
+        builder.Connect(sup.GetOutputPort(asked), work.GetInputPort("request"))
+        builder.Connect(work.GetOutputPort("result"), sup.GetInputPort(answered))
     diagram = builder.Build()  # no algebraic loop: every output reads held state
     context = diagram.CreateDefaultContext()
     sup_context = sup.GetMyContextFromRoot(context)
     assert sup.GetInputPort("match").Eval(sup_context).status is MatchStatus.NO_TARGET
-    assert sup.GetInputPort("segments").Eval(sup_context) == []
+    assert sup.GetInputPort("segmented").Eval(sup_context).segments == ()
     assert sup.GetOutputPort("state").Eval(sup_context) == "idle"
 
 

@@ -24,6 +24,7 @@ own real-time report goes into the JSON (`hwsim`).
 from __future__ import annotations
 
 import dataclasses
+import sys
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -161,10 +162,13 @@ def hwsim_process_session(scenario: Scenario, models: Models, config: ImitationC
 
 
 class Progress:
-    """One bar for the bench: the learns, then the picks, with the running success."""
+    """One bar for the bench: the learns, then the picks, with the running success; where the
+    output is no terminal (a log), one line per request instead."""
 
     def __init__(self, learns: int, picks: int, desc: str, enabled: bool):
-        self.bar = tqdm(total=learns + picks, desc=desc, disable=not enabled, unit="request")
+        self.terminal = enabled and sys.stderr.isatty()
+        self.bar = tqdm(total=learns + picks, desc=desc, disable=not self.terminal, unit="request")
+        self.lines = enabled and not self.terminal
         self.learns = learns
         self.counts = {"learn": [0, 0], "pick": [0, 0]}  # ok, done
         self.harness = 0
@@ -175,9 +179,11 @@ class Progress:
         self.counts[phase][1] += 1
         self.harness += int(bool(harness_error))
         ok, n = self.counts[phase]
-        self.bar.set_postfix_str(f"{phase}s {ok}/{n} ok" + (f", {self.harness} harness errors" if self.harness else ""),
-                                 refresh=False)
+        note = f"{phase}s {ok}/{n} ok" + (f", {self.harness} harness errors" if self.harness else "")
+        self.bar.set_postfix_str(note, refresh=False)
         self.bar.update()
+        if self.lines:
+            print(f"{self.bar.desc}: {self.bar.n}/{self.bar.total} requests, {note}", file=sys.stderr, flush=True)
 
     def skip(self) -> None:
         self.bar.update()

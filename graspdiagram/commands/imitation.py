@@ -119,7 +119,7 @@ def run_bench_imitation(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="graspdiagram-imitation-") as tmp:
         store = ObjectStore(Path(tmp) / "objects.db")
         models = load_models(store, audio=args.voice != "text")
-        report = run_imitation_bench(base, chosen, objects, models, config, voice, progress=sys.stderr.isatty(),
+        report = run_imitation_bench(base, chosen, objects, models, config, voice, progress=True,
                                      plot=plot, hwsim_picks=args.hwsim_process)
     report["run"] = record.finish({"bench": config, "objects": objects, "hwsim_process": args.hwsim_process,
                                    "seed": args.seed}, base, args.scenario)

@@ -9,12 +9,15 @@ PANDA_STATUS).
 - pylibfranka: the bridge's loop is libfranka's 1 kHz loop (readOnce/writeOnce), the target
   stepped through RateLimiter.
 - panda-python: panda_py's JointPosition controller tracks the target in its own thread.
-The Franka Hand: move to open, grasp (with the force) to close, through GripperWorker.
+The Franka Hand: move to open, grasp (with the force) to close, through GripperWorker. pylibfranka
+0.21's calls hold Python's GIL while they block (Gripper.move for the whole motion), so its hand
+runs in a child process (HandProcess): in a thread it would stop the 1 kHz loop for each move.
 """
 
 from __future__ import annotations
 
 import importlib
+import multiprocessing
 import time
 from typing import Callable
 
@@ -31,6 +34,7 @@ FRANKA_BACKENDS = {"franky": ("franky", "franky-control"), "pylibfranka": ("pyli
 HAND_SPEED = 0.1  # m/s
 HAND_FORCE_MAX = 70.0  # N, the Franka Hand's continuous force
 GRASP_EPSILON = 0.08  # m: a grasp counts wherever the fingers stop (the station checks the width)
+HAND_STATE_PERIOD = 0.01  # s: how often HandProcess's child passes on a new hand state
 VELOCITY_FRACTION, ACCELERATION_FRACTION = 0.5, 0.3  # of Franka's limits, for RateLimiter
 
 
@@ -75,6 +79,79 @@ def franka_hand(gripper, read_state: Callable[[], object]) -> GripperWorker:
         return GripperMeasurement(state.width, speed, last["force"] if state.is_grasped else 0.0)
 
     return GripperWorker(run, read, GripperMeasurement(width=float(read_state().width)))
+
+
+def _hand_process_main(backend: str, robot_ip: str, conn) -> None:
+    """The child process of HandProcess: a GripperWorker over its own libfranka Gripper; gripper
+    commands in, each new state out ("state", GripperMeasurement), through `conn`."""
+    try:
+        gripper = import_backend(backend).Gripper(robot_ip)
+        worker = franka_hand(gripper, gripper.read_once)
+    except Exception as err:  # sent to the parent, which raises it as a DriverError
+        conn.send(("error", f"{type(err).__name__}: {err}"))
+        return
+    sent = worker.read_gripper()
+    conn.send(("state", sent))
+    try:
+        while True:
+            if conn.poll(HAND_STATE_PERIOD):
+                message = conn.recv()
+                if message[0] == "close":
+                    break
+                worker.command_gripper(*message[1:])
+            state = worker.read_gripper()
+            if state != sent:
+                conn.send(("state", state))
+                sent = state
+    except (EOFError, OSError):  # the parent is gone
+        pass
+    finally:
+        worker.close()
+
+
+class HandProcess:
+    """The Franka Hand through a binding whose blocking calls hold the GIL (pylibfranka): its
+    GripperWorker runs in a child process with its own connection to the hand, so the arm's loop
+    in this process never waits on a move. Same calls as GripperWorker."""
+
+    def __init__(self, backend: str, robot_ip: str, timeout: float = 20.0):
+        context = multiprocessing.get_context("spawn")  # no fork of a process holding libfranka's threads
+        self._conn, child = context.Pipe()
+        self._process = context.Process(target=_hand_process_main, args=(backend, robot_ip, child),
+                                        name="franka-hand", daemon=True)
+        self._process.start()
+        child.close()
+        message = self._conn.recv() if self._conn.poll(timeout) else ("error", f"no answer in {timeout:.0f} s")
+        if message[0] != "state":
+            self.close()
+            raise DriverError(f"the Franka Hand at {robot_ip} did not start ({backend}): {message[1]}",
+                              "check that the hand is connected and initialised in Franka Desk")
+        self._latest: GripperMeasurement = message[1]
+
+    def command_gripper(self, width: float, force: float) -> None:
+        self._conn.send(("command", float(width), float(force)))
+
+    def read_gripper(self) -> GripperMeasurement:
+        try:
+            while self._conn.poll(0):
+                kind, value = self._conn.recv()
+                if kind == "state":
+                    self._latest = value
+        except (EOFError, OSError):  # the child ended: the last state stands
+            pass
+        return self._latest
+
+    def close(self, timeout: float = 3.0) -> None:
+        """Stops the child (a move under way finishes first, up to `timeout` s)."""
+        try:
+            self._conn.send(("close",))
+        except (OSError, ValueError):
+            pass
+        self._process.join(timeout)
+        if self._process.is_alive():
+            self._process.terminate()
+            self._process.join(timeout)
+        self._conn.close()
 
 
 class _FrankaHandBackend:
@@ -131,9 +208,10 @@ class PylibfrankaBackend(_FrankaHandBackend):
         self._robot = lib.Robot(robot_ip, lib.RealtimeConfig.kIgnore)
         q0 = np.array(self._robot.read_once().q, float)
         self._limiter = RateLimiter(q0, VELOCITY_FRACTION * PANDA_V_MAX, ACCELERATION_FRACTION * PANDA_A_MAX)
-        self._control = self._robot.start_joint_position_control(lib.ControllerMode.kJointImpedance)
-        gripper = lib.Gripper(robot_ip)
-        self._hand = franka_hand(gripper, gripper.read_once)
+        # pylibfranka names this enum's members without libfranka's k prefix (JointImpedance), unlike
+        # RealtimeConfig.kIgnore
+        self._control = self._robot.start_joint_position_control(lib.ControllerMode.JointImpedance)
+        self._hand = HandProcess("pylibfranka", robot_ip)
 
     def read(self) -> ArmMeasurement:
         state, _ = self._control.readOnce()

@@ -1,21 +1,29 @@
 """The imitation method (seed 000, Fig. 1) as ONE Drake Diagram, built once from a scenario and
 simulated for a whole session of learn and pick requests.
 
-    Inbox ─► UtteranceSource ─audio─► SpeechRecognizer ─► CommandInterpreter ─command─┐
-                           └─transcript (text mode) ───────────►┘   ▲ store names    │
-    station color/depth ─► SegmenterSystem ◄─perceive─┐            hotwords loop      ▼
-      (SelfMask: the gripper's own pixels excluded)   │
-                                 └segments─► MatcherSystem ◄─target─ TaskSupervisor ◄─┘
-    station body_poses/camera_pose ─► HandTracker ─hand_landmarks─►  │  ▲ motion_status
-    (registration: the supervisor's Registrar, the store in one transaction)
+    Inbox ─► UtteranceSource ─audio─► SpeechRecognizer* ─► CommandInterpreter ─command─┐
+                           └─transcript (text mode) ────────────►┘   ▲ store names    │
+    station color/depth/pose ─► SegmenterSystem* ◄─look──────┐       hotwords loop      ▼
+      (SelfMask: the gripper's own pixels excluded)          │
+                              └segmented─► MatcherSystem* ◄─target─ TaskSupervisor ◄──┘
+    station body_poses/camera_pose ─► HandTracker* ─result─►        │ ▲ ▲ motion_status
+                 registration_request ─► Registrar* (the store) ─────┤ │
+                 plan_request ─► GraspPlanner* ──────────────────────┘ │
                                                  motion_command ─► MotionSystem ─► station
                                                                    ee_pose_command, gripper_command
+
+* the heavy steps, each on its own worker thread (graspdiagram/offload.py): the diagram (and the
+station commanding the arm) keeps stepping while they work; each result names the request (and
+the frame) it answers. In simulation a result comes out a modelled latency after its request
+(WorkLatencies), so runs repeat from their seed; on hardware it comes out when it is ready.
 
 In simulation the station carries the simulated person's hand (a kinematic model) and the hand
 tracker is the simulated one (true key points, optional noise); on hardware the tracker is
 MediaPipe on the wrist camera's images. Everything that perceives or decides is a LeafSystem
-reading and writing ports; the world outside (a person speaking, a microphone) only speaks into
-the Inbox.
+reading and writing ports. What lives outside the diagram's state, declared as such: the Inbox
+(where the world outside, a person or a microphone, speaks in; a restored context does not
+unsay what was taken) and the object store (written by the Registrar; a restored context does
+not unlearn an object).
 """
 
 from __future__ import annotations
@@ -25,17 +33,19 @@ from dataclasses import dataclass, field, replace
 
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
+from graspdiagram.imitation.messages import plan_requested
 from graspdiagram.imitation.meshcat_view import MeshcatView, frame_workspace
 from graspdiagram.imitation.motion import MotionConfig, MotionSystem, motion_system_for
 from graspdiagram.imitation.registrar import store_registrar
 from graspdiagram.imitation.supervisor import SupervisorConfig, TaskSupervisor
 from graspdiagram.inbox import Inbox
-from graspdiagram.language.speech_system import CommandInterpreter, SpeechRecognizer
+from graspdiagram.language.speech_system import SPEECH_LATENCY_S, CommandInterpreter, SpeechRecognizer
 from graspdiagram.language.utterances import UtteranceSource
 from graspdiagram.perception.hands.sim_tracker import SimTrackerConfig
-from graspdiagram.perception.hands.system import MediaPipeHandTrackerSystem, SimHandTrackerSystem
-from graspdiagram.perception.matcher_system import Matcher, MatcherConfig, MatcherSystem
-from graspdiagram.perception.segmentation.system import SegmenterSystem
+from graspdiagram.offload import OffloadConfig, RequestedWork, Timing
+from graspdiagram.perception.hands.system import MEDIAPIPE_LATENCY_S, MediaPipeHandTrackerSystem, SimHandTrackerSystem
+from graspdiagram.perception.matcher_system import MATCH_LATENCY_S, Matcher, MatcherConfig, MatcherSystem
+from graspdiagram.perception.segmentation.system import SEGMENT_LATENCY_S, SegmenterSystem
 from graspdiagram.perception.self_mask import SelfMask, self_depth
 from graspdiagram.scenario import Scenario
 from graspdiagram.station import ports
@@ -50,9 +60,31 @@ class Voice(enum.Enum):
     TEXT = "text"  # texts taken as already heard (quick runs, no ASR)
 
 
+REGISTRATION_LATENCY_S = 0.4  # modelled: registration and its store write, 2 cores (bench registration)
+PLANNING_LATENCY_S = 0.02  # modelled: grasp transfer with the clearance search
+
+
+@dataclass(frozen=True)
+class WorkLatencies:
+    """Simulated seconds each heavy step takes in a simulation run as fast as it goes (timing
+    MODELLED): about what each takes on 2 CPU cores, so that simulated time is what a robot
+    would spend, and a run repeats from its seed whatever the machine's speed."""
+
+    speech: float = SPEECH_LATENCY_S
+    segmentation: float = SEGMENT_LATENCY_S
+    matching: float = MATCH_LATENCY_S
+    hand_tracking: float = MEDIAPIPE_LATENCY_S
+    registration: float = REGISTRATION_LATENCY_S
+    planning: float = PLANNING_LATENCY_S
+
+
 @dataclass(frozen=True)
 class ImitationConfig:
     voice: Voice = Voice.AUDIO
+    # When a heavy step's result is visible (graspdiagram/offload.py): None, MODELLED in
+    # simulation and REALTIME on hardware (the control loop never waits for one there).
+    timing: Timing | None = None
+    latencies: WorkLatencies = field(default_factory=WorkLatencies)
     supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
     motion: MotionConfig | None = None  # None: the views cover the scenario's workspace
     matcher: MatcherConfig = field(default_factory=MatcherConfig)
@@ -108,12 +140,19 @@ def build_imitation_diagram(scenario: Scenario, models: Models, config: Imitatio
         render_on_demand=not hardware, lcm=lcm))
     intrinsics = station.camera_intrinsics
 
+    timing = cfg.timing or (Timing.REALTIME if hardware else Timing.MODELLED)
+    lat = cfg.latencies
+
+    def offload(latency_s: float) -> OffloadConfig:
+        return OffloadConfig(timing, latency_s)
+
     inbox = Inbox()
     utterances = builder.AddNamedSystem("utterances", UtteranceSource(inbox))
     interpreter = builder.AddNamedSystem("command_interpreter", CommandInterpreter(
         models.store.name_embeddings, encoder=models.encoder))
     if cfg.voice is Voice.AUDIO:
-        speech = builder.AddNamedSystem("speech_recognizer", SpeechRecognizer(models.recognizer))
+        speech = builder.AddNamedSystem("speech_recognizer", SpeechRecognizer(models.recognizer,
+                                                                              offload=offload(lat.speech)))
         builder.Connect(utterances.GetOutputPort("audio"), speech.GetInputPort("audio"))
         builder.Connect(interpreter.GetOutputPort("known_names"), speech.GetInputPort("hotwords"))
         builder.Connect(speech.GetOutputPort("transcript"), interpreter.GetInputPort("transcript"))
@@ -121,44 +160,54 @@ def build_imitation_diagram(scenario: Scenario, models: Models, config: Imitatio
         builder.Connect(utterances.GetOutputPort("transcript"), interpreter.GetInputPort("transcript"))
 
     segmenter = builder.AddNamedSystem("segmenter", SegmenterSystem(models.segmenter, intrinsics,
-                                                                    period=cfg.segment_period_s))
-    builder.Connect(station.GetOutputPort(ports.COLOR_IMAGE), segmenter.GetInputPort("color_image"))
-    builder.Connect(station.GetOutputPort(ports.DEPTH_IMAGE), segmenter.GetInputPort("depth_image"))
+                                                                    period=cfg.segment_period_s,
+                                                                    offload=offload(lat.segmentation)))
+    for name in (ports.COLOR_IMAGE, ports.DEPTH_IMAGE, ports.CAMERA_POSE):
+        builder.Connect(station.GetOutputPort(name), segmenter.GetInputPort(name))
     self_mask = builder.AddNamedSystem("self_mask", SelfMask(self_depth(station.X_GC)))
     builder.Connect(station.GetOutputPort(ports.DEPTH_IMAGE), self_mask.GetInputPort("depth_image"))
     builder.Connect(self_mask.GetOutputPort("exclude_mask"), segmenter.GetInputPort("exclude_mask"))
-    matcher = builder.AddNamedSystem("matcher", MatcherSystem(Matcher(models.store, models.cpcvv, cfg.matcher)))
-    builder.Connect(segmenter.GetOutputPort("segments"), matcher.GetInputPort("segments"))
+    matcher = builder.AddNamedSystem("matcher", MatcherSystem(Matcher(models.store, models.cpcvv, cfg.matcher),
+                                                              offload=offload(lat.matching)))
+    builder.Connect(segmenter.GetOutputPort("segmented"), matcher.GetInputPort("segmented"))
 
     if with_hand:
         plant = station.plant
         tracker = SimHandTrackerSystem(plant, station.kinematic[HAND_INSTANCE], intrinsics,
-                                       config=cfg.tracker, period=cfg.hand_period_s)
+                                       config=cfg.tracker, period=cfg.hand_period_s, offload=offload(lat.hand_tracking))
         tracker = builder.AddNamedSystem("hand_tracker", tracker)
         builder.Connect(station.GetOutputPort(ports.BODY_POSES), tracker.GetInputPort("body_poses"))
         builder.Connect(station.GetOutputPort(ports.CAMERA_POSE), tracker.GetInputPort("camera_pose"))
     else:
         tracker = builder.AddNamedSystem("hand_tracker", MediaPipeHandTrackerSystem(
-            intrinsics, tracker=models.hand_tracker, period=cfg.hand_period_s))
+            intrinsics, tracker=models.hand_tracker, period=cfg.hand_period_s, offload=offload(lat.hand_tracking)))
         builder.Connect(station.GetOutputPort(ports.COLOR_IMAGE), tracker.GetInputPort("color_image"))
         builder.Connect(station.GetOutputPort(ports.DEPTH_IMAGE), tracker.GetInputPort("depth_image"))
 
-    registrar = store_registrar(models.store, encoder=models.encoder, segmenter=models.segmenter)
+    # the heavy steps the supervisor asks for: registration (the store written there) and planning
+    registrar = builder.AddNamedSystem("registrar", RequestedWork(
+        "registrar", store_registrar(models.store, encoder=models.encoder, segmenter=models.segmenter),
+        cfg.supervisor.period_s, offload(lat.registration)))
+    planner = builder.AddNamedSystem("grasp_planner", RequestedWork(
+        "grasp_planner", plan_requested, cfg.supervisor.period_s, offload(lat.planning)))
     # grasps are planned for this arm's gripper (its fingers and palm in clutter) and reach
     arm = arm_spec(scenario.arm)
     transfer = replace(cfg.supervisor.transfer, gripper=arm.gripper, arm_reach=arm.reach)
-    supervisor = builder.AddNamedSystem("supervisor", TaskSupervisor(models.store, registrar, intrinsics,
+    supervisor = builder.AddNamedSystem("supervisor", TaskSupervisor(models.store, intrinsics,
                                                                      replace(cfg.supervisor, transfer=transfer)))
     builder.Connect(interpreter.GetOutputPort("command"), supervisor.GetInputPort("command"))
-    builder.Connect(tracker.GetOutputPort("hand_landmarks"), supervisor.GetInputPort("hand_landmarks"))
-    builder.Connect(segmenter.GetOutputPort("segments"), supervisor.GetInputPort("segments"))
+    builder.Connect(tracker.GetOutputPort("result"), supervisor.GetInputPort("hand_result"))
+    builder.Connect(segmenter.GetOutputPort("segmented"), supervisor.GetInputPort("segmented"))
     builder.Connect(matcher.GetOutputPort("match"), supervisor.GetInputPort("match"))
     builder.Connect(supervisor.GetOutputPort("target_object"), matcher.GetInputPort("target_object"))
-    builder.Connect(supervisor.GetOutputPort("perceive"), segmenter.GetInputPort("enabled"))
+    builder.Connect(supervisor.GetOutputPort("look"), segmenter.GetInputPort("look"))
     builder.Connect(supervisor.GetOutputPort("track_hands"), tracker.GetInputPort("enabled"))
+    for work, asked, answered in ((registrar, "registration_request", "registration_result"),
+                                  (planner, "plan_request", "plan_result")):
+        builder.Connect(supervisor.GetOutputPort(asked), work.GetInputPort("request"))
+        builder.Connect(work.GetOutputPort("result"), supervisor.GetInputPort(answered))
     for name in (ports.COLOR_IMAGE, ports.DEPTH_IMAGE, ports.CAMERA_POSE):
         builder.Connect(station.GetOutputPort(name), supervisor.GetInputPort(name))
-    builder.Connect(self_mask.GetOutputPort("exclude_mask"), supervisor.GetInputPort("exclude_mask"))
 
     motion = builder.AddNamedSystem("motion", motion_system_for(scenario, cfg.motion, station.X_GC))
     builder.Connect(supervisor.GetOutputPort("motion_command"), motion.GetInputPort("motion_command"))

@@ -2,7 +2,8 @@
 and status, the requests it takes in, the outcomes it reports, and the Registrar it calls.
 
 Plain frozen dataclasses and enums, so that a motion system or a benchmark can name them
-without importing the supervisor.
+without importing the supervisor. The ones carrying images are shared, not copied, when the
+diagram's state is (their __deepcopy__ returns them: they are never mutated).
 """
 
 from __future__ import annotations
@@ -13,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from graspdiagram.imitation.grasp_transfer import GraspPlan
-from graspdiagram.values import CameraIntrinsics, HandLandmarks, LearnedObject
+from graspdiagram.imitation.grasp_transfer import GraspPlan, GraspTransferConfig, plan_grasp
+from graspdiagram.values import CameraIntrinsics, HandLandmarks, LearnedObject, Segment
 
 
 class Motion(enum.Enum):
@@ -91,11 +92,15 @@ class Outcome:
 
 @dataclass(frozen=True)
 class Snapshot:
-    """One camera view: what registration and grasp transfer need of it."""
+    """One camera view: what registration and grasp transfer need of it (frozen arrays:
+    referenced from the supervisor's state, never copied with it)."""
 
     rgb: np.ndarray
     depth: np.ndarray
     X_WC: np.ndarray
+
+    def __deepcopy__(self, memo):
+        return self
 
 
 @dataclass(frozen=True)
@@ -105,6 +110,33 @@ class RegistrationRequest:
     grasp_view: Snapshot
     intrinsics: CameraIntrinsics
     hands: tuple[HandLandmarks, ...]
+
+    def __deepcopy__(self, memo):
+        return self
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """What grasp transfer needs to plan a grasp of a found object (grasp_transfer.plan_grasp):
+    the stored object, the matched segment and the frame it came from."""
+
+    obj: LearnedObject
+    segment: Segment
+    depth: np.ndarray
+    intrinsics: CameraIntrinsics
+    X_WC: np.ndarray
+    rotation: float
+    config: GraspTransferConfig
+    robot_mask: np.ndarray | None
+
+    def __deepcopy__(self, memo):
+        return self
+
+
+def plan_requested(request: PlanRequest) -> GraspPlan:
+    """The grasp planner's work (the diagram's GraspPlanner runs it on a worker thread)."""
+    return plan_grasp(request.obj, request.segment, request.depth, request.intrinsics, request.X_WC,
+                      request.rotation, request.config, robot_mask=request.robot_mask)
 
 
 # Registers and stores one object in one transaction, or raises GraspDiagramError (and stores

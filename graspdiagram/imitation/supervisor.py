@@ -20,17 +20,25 @@ Nothing is dropped silently; one log line (logger "graspdiagram.supervisor") per
 Messages are the types of imitation/messages.py; registration goes through a Registrar
 (production: imitation/registrar.py, the store in one transaction).
 
+Heavy work never runs in the supervisor's update: it asks for it and acts on the result matched
+to its request (graspdiagram/offload.py). At each view it asks the segmenter for a new look
+(`look`, a number) and waits for the segmented frame of that look, then for the Matcher's
+result on that very frame; it plans the grasp on the frame's depth and camera pose (the
+GraspPlanner, asked on `plan_request`) and registers a learned object through the Registrar
+(asked on `registration_request`, the store written there in one transaction). Hands count
+only when tracked after it started waiting for the grasp.
+
 Inputs (abstract): `command` (language.interpret.Interpretation; a new `sequence` is a new
-utterance), `hand_landmarks` (list[HandLandmarks]), `segments` (list[Segment]), `match`
-(perception.matcher_system.MatchResult), `motion_status` (MotionStatus), `color_image`
-(ImageRgba8U), `depth_image` (ImageDepth32F), `camera_pose` (RigidTransform X_WC),
-`exclude_mask` ((H, W) bool, optional: the robot's own pixels, SelfMask's; grasp planning never
-takes them for a neighbour in the way).
+utterance), `hand_result` (the hand tracker's WorkResult, value list[HandLandmarks]),
+`segmented` (SegmentedFrame), `match` (perception.matcher_system.MatchResult),
+`motion_status` (MotionStatus), `registration_result`, `plan_result` (WorkResult),
+`color_image` (ImageRgba8U), `depth_image` (ImageDepth32F), `camera_pose` (RigidTransform
+X_WC): the two registration snapshots.
 Outputs: `state` (str), `request` (Request or None), `outcome` (the last Outcome),
-`motion_command` (MotionCommand), `target_object` (str or None, for the Matcher), `perceive`
-(bool: the segmenter's enable, true only while segmenting and matching, so the heavy
-perception runs only where its result is read), `track_hands` (bool: the hand tracker's
-enable, true only while waiting for the person's grasp).
+`motion_command` (MotionCommand), `target_object` (str or None, for the Matcher), `look` (int:
+the segmenter's look number, -1 before the first), `track_hands` (bool: the hand tracker's
+enable, true only while waiting for the person's grasp), `registration_request`,
+`plan_request` (WorkRequest or None).
 
 The whole machine lives in one abstract state (a SupervisorState, replaced, never mutated) and
 advances in a periodic unrestricted update; outputs only read it.
@@ -40,7 +48,6 @@ from __future__ import annotations
 
 import enum
 import logging
-import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -51,22 +58,24 @@ from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
 from graspdiagram.errors import GraspDiagramError
 from graspdiagram.geometry import UP_W
-from graspdiagram.imitation.grasp_transfer import GraspTransferConfig, plan_grasp
+from graspdiagram.imitation.grasp_transfer import GraspPlan, GraspTransferConfig
 from graspdiagram.imitation.messages import (
     Motion,
     MotionCommand,
     MotionStatus,
     Outcome,
-    Registrar,
+    PlanRequest,
     RegistrationRequest,
     Request,
     Result,
     Snapshot,
     StepTiming,
 )
+from graspdiagram.offload import WorkRequest, WorkResult, WorkStatus, frozen
 from graspdiagram.language.intent import LEARN, PICK
 from graspdiagram.language.interpret import CONFIRM, Interpretation
 from graspdiagram.perception.matcher_system import MatchResult, MatchStatus, SupportProvider
+from graspdiagram.perception.segmentation.system import NO_LOOK, SegmentedFrame
 from graspdiagram.perception.size_cue import SizeCueConfig, measure_segment, size_similarity, stored_size
 from graspdiagram.values import CameraIntrinsics, HandLandmarks, LearnedObject
 
@@ -93,10 +102,9 @@ class SupervisorConfig:
     period_s: float = 0.05  # how often the machine steps
     queue_size: int = 3  # requests waiting while busy; one more is refused
     scan_poses: int = 4  # scan poses visited after the observe pose before "not found"
-    settle_s: float = 0.3  # after a pose is reached: time for the segmenter to see the new view
-    match_settle_s: float = 0.2  # then: time for the Matcher to score it for the target
     grasp_timeout_s: float = 30.0  # waiting for the person's grasp
     motion_timeout_s: float = 30.0  # waiting for the motion system
+    work_timeout_s: float = 30.0  # waiting for a segmentation, a match, a plan or a registration
     transfer: GraspTransferConfig = field(default_factory=GraspTransferConfig)
     # The size cue (perception/size_cue.py): a match whose metric size from depth scores below
     # `min_size_similarity` against the stored size counts as not found at that view. Off until
@@ -121,6 +129,13 @@ class SupervisorState:
     grasp_view: Snapshot | None = None
     hands: tuple[HandLandmarks, ...] = ()
     outcome: Outcome = Outcome()
+    look: int = NO_LOOK  # the segmenter's look this request waits for (NO_LOOK: none yet)
+    frame: SegmentedFrame | None = None  # the segmented frame being matched
+    work: WorkRequest | None = None  # the registration or plan asked for, awaited
+    asked: int = -1  # the last work request's sequence
+
+    def __deepcopy__(self, memo):
+        return self  # replaced, never mutated: pydrake's state copies share it
 
 
 def _rgb(image: ImageRgba8U) -> np.ndarray:
@@ -138,23 +153,22 @@ def _view_name(view: int) -> str:
 class TaskSupervisor(LeafSystem):
     """See the module docstring."""
 
-    def __init__(self, objects: SupportProvider, registrar: Registrar, intrinsics: CameraIntrinsics,
-                 config: SupervisorConfig | None = None):
+    def __init__(self, objects: SupportProvider, intrinsics: CameraIntrinsics, config: SupervisorConfig | None = None):
         super().__init__()
         self.objects = objects
-        self.registrar = registrar
         self.intrinsics = intrinsics
         self.config = cfg = config or SupervisorConfig()
         self._command = self.DeclareAbstractInputPort("command", AbstractValue.Make(Interpretation()))
-        self._hands = self.DeclareAbstractInputPort("hand_landmarks", AbstractValue.Make([]))
-        self._segments = self.DeclareAbstractInputPort("segments", AbstractValue.Make([]))
+        self._hands = self.DeclareAbstractInputPort("hand_result", AbstractValue.Make(WorkResult()))
+        self._segmented = self.DeclareAbstractInputPort("segmented", AbstractValue.Make(SegmentedFrame()))
         self._match = self.DeclareAbstractInputPort(
             "match", AbstractValue.Make(MatchResult(MatchStatus.NO_TARGET)))
         self._motion = self.DeclareAbstractInputPort("motion_status", AbstractValue.Make(MotionStatus()))
+        self._registered = self.DeclareAbstractInputPort("registration_result", AbstractValue.Make(WorkResult()))
+        self._planned = self.DeclareAbstractInputPort("plan_result", AbstractValue.Make(WorkResult()))
         self._color = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
         self._depth_in = self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
         self._pose = self.DeclareAbstractInputPort("camera_pose", AbstractValue.Make(RigidTransform()))
-        self._robot_mask = self.DeclareAbstractInputPort("exclude_mask", AbstractValue.Make(np.zeros((0, 0), bool)))
         self._state = self.DeclareAbstractState(AbstractValue.Make(SupervisorState()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(cfg.period_s, 0.0, self._update)
         held = {self.abstract_state_ticket(self._state)}
@@ -165,8 +179,12 @@ class TaskSupervisor(LeafSystem):
             ("motion_command", lambda: AbstractValue.Make(MotionCommand()), lambda s: s.command),
             ("target_object", lambda: AbstractValue.Make(None),
              lambda s: s.request.name if s.request and s.request.intent == PICK else None),
-            ("perceive", lambda: AbstractValue.Make(False), lambda s: s.phase in (Phase.SEGMENT, Phase.MATCH)),
+            ("look", lambda: AbstractValue.Make(NO_LOOK), lambda s: s.look),
             ("track_hands", lambda: AbstractValue.Make(False), lambda s: s.phase is Phase.WAIT_GRASP),
+            ("registration_request", lambda: AbstractValue.Make(None),
+             lambda s: s.work if s.phase is Phase.REGISTER else None),
+            ("plan_request", lambda: AbstractValue.Make(None),
+             lambda s: s.work if s.phase is Phase.TRANSFER else None),
         ):
             self.DeclareAbstractOutputPort(name, make, self._reader(get), held)
 
@@ -254,7 +272,7 @@ class TaskSupervisor(LeafSystem):
         if release:  # reported; the request ends when the gripper has let go
             return self._go(replace(s, outcome=outcome), Phase.RELEASE, t, self._command_for(s, Motion.RELEASE))
         return replace(SupervisorState(), queue=s.queue, last_sequence=s.last_sequence, outcome=outcome,
-                       command=self._command_for(s, Motion.HOLD))
+                       command=self._command_for(s, Motion.HOLD), look=s.look, asked=s.asked)
 
     def _start(self, s: SupervisorState, t: float) -> SupervisorState:
         request, queue = s.queue[0], s.queue[1:]
@@ -284,8 +302,21 @@ class TaskSupervisor(LeafSystem):
         return self._finish_outcome(s, outcome, t, release=release)
 
     def _snapshot(self, context) -> Snapshot:
-        return Snapshot(_rgb(self._color.Eval(context)), _depth(self._depth_in.Eval(context)),
-                        self._pose.Eval(context).GetAsMatrix4())
+        return Snapshot(frozen(_rgb(self._color.Eval(context))), frozen(_depth(self._depth_in.Eval(context))),
+                        frozen(self._pose.Eval(context).GetAsMatrix4()))
+
+    def _ask(self, s: SupervisorState, t: float, inputs) -> SupervisorState:
+        """Asks for work (a registration, a plan): the port of the phase it is asked in carries it."""
+        return replace(s, work=WorkRequest(s.asked + 1, t, inputs), asked=s.asked + 1)
+
+    def _answer(self, s: SupervisorState, port, context) -> WorkResult | None:
+        """The result of the work asked for, once it is out (None: not yet; an older request's
+        result still on the port is not this one's)."""
+        result: WorkResult = port.Eval(context)
+        if s.work is None or result.sequence != s.work.sequence or result.status not in (WorkStatus.DONE,
+                                                                                        WorkStatus.FAILED):
+            return None
+        return result
 
     def _motion_done(self, s, context, t) -> tuple[bool, MotionStatus | None]:
         status: MotionStatus = self._motion.Eval(context)
@@ -306,13 +337,17 @@ class TaskSupervisor(LeafSystem):
                 return self._end(s, t, Result.FAILED,
                                  f"could not reach {_view_name(s.view)}: {status.reason}")
             s = self._step_done(s, t, _view_name(s.view))
-            return self._go(s, Phase.OBJECT_IMAGE if req.intent == LEARN else Phase.SEGMENT, t)
+            if req.intent == LEARN:
+                return self._go(s, Phase.OBJECT_IMAGE, t)
+            return self._go(replace(s, look=s.look + 1, frame=None), Phase.SEGMENT, t)  # a new look here
         if s.phase is Phase.OBJECT_IMAGE:
             s = replace(s, object_view=self._snapshot(context))
             s = self._step_done(s, t)
             return self._go(s, Phase.WAIT_GRASP, t)
         if s.phase is Phase.WAIT_GRASP:
-            hands = [h for h in self._hands.Eval(context) if h.points_C is not None]
+            tracked: WorkResult = self._hands.Eval(context)
+            seen = tracked.value if tracked.done and tracked.request_time + 1e-9 >= s.step_start else []
+            hands = [h for h in seen or [] if h.points_C is not None]
             if hands:
                 s = self._step_done(s, t, f"{len(hands)} hand(s)")
                 return self._go(replace(s, hands=tuple(hands)), Phase.GRASP_IMAGE, t)
@@ -322,55 +357,56 @@ class TaskSupervisor(LeafSystem):
             return s
         if s.phase is Phase.GRASP_IMAGE:
             s = self._step_done(replace(s, grasp_view=self._snapshot(context)), t)
+            s = self._ask(s, t, RegistrationRequest(req.name, s.object_view, s.grasp_view, self.intrinsics, s.hands))
             return self._go(s, Phase.REGISTER, t)
         if s.phase is Phase.REGISTER:
-            start = time.perf_counter()
-            try:
-                learned = self.registrar(RegistrationRequest(req.name, s.object_view, s.grasp_view,
-                                                             self.intrinsics, s.hands))
-            except GraspDiagramError as err:
-                fix = f"; {err.fix}" if err.fix else ""
-                s = self._step_done(s, t, err.problem, compute_s=time.perf_counter() - start)
-                return self._end(s, t, Result.REFUSED, f"{req.name!r} not learned: {err.problem}{fix}", step=False)
-            s = self._step_done(s, t, compute_s=time.perf_counter() - start)
-            return self._end(s, t, Result.DONE, f"learned {req.name!r}", step=False, learned=learned)
+            result = self._answer(s, self._registered, context)
+            if result is None:
+                return self._waited_too_long(s, t, "the Registrar")
+            if result.status is WorkStatus.FAILED:
+                s = self._step_done(s, t, result.reason, compute_s=result.compute_s)
+                return self._end(s, t, Result.REFUSED, f"{req.name!r} not learned: {result.reason}", step=False)
+            s = self._step_done(s, t, compute_s=result.compute_s)
+            return self._end(s, t, Result.DONE, f"learned {req.name!r}", step=False, learned=result.value)
         if s.phase is Phase.SEGMENT:
-            if t - s.step_start + 1e-9 < cfg.settle_s:
-                return s
-            segments = self._segments.Eval(context)
-            s = self._step_done(s, t, f"{len(segments)} segment(s) at {_view_name(s.view)}")
-            if not segments:
-                return self._next_view(s, context, t, "no segments")
+            frame: SegmentedFrame = self._segmented.Eval(context)
+            if frame.look != s.look:  # not this view's frame yet
+                return self._waited_too_long(s, t, "the segmenter")
+            s = self._step_done(replace(s, frame=frame), t, f"{len(frame.segments)} segment(s) at {_view_name(s.view)}")
+            if not frame.segments:
+                return self._next_view(s, t, "no segments")
             return self._go(s, Phase.MATCH, t)
         if s.phase is Phase.MATCH:
             match: MatchResult = self._match.Eval(context)
-            if t - s.step_start + 1e-9 < cfg.match_settle_s or match.target_name != req.name:
-                if t - s.step_start > cfg.motion_timeout_s:
-                    return self._end(s, t, Result.FAILED, "the Matcher gave no result for the request")
-                return s
+            if match.look != s.look or match.target_name != req.name:  # not this frame's, for this object, yet
+                return self._waited_too_long(s, t, "the Matcher")
             if not match.found:
                 s = self._step_done(s, t, f"{match.status.value} (best {match.score:.2f})")
-                return self._next_view(s, context, t, f"best score {match.score:.2f}")
+                return self._next_view(s, t, f"best score {match.score:.2f}")
             obj = self.objects.get_object(req.name)
-            depth = _depth(self._depth_in.Eval(context))
-            X_WC = self._pose.Eval(context).GetAsMatrix4()
-            wrong_size = self._size_mismatch(obj, match, depth, X_WC)
+            wrong_size = self._size_mismatch(obj, match, s.frame)
             if wrong_size:
                 s = self._step_done(s, t, f"candidate {match.segment_index}: {wrong_size}")
-                return self._next_view(s, context, t, wrong_size)
+                return self._next_view(s, t, wrong_size)
             s = self._step_done(s, t, f"candidate {match.segment_index}, score {match.score:.2f}")
-            s = replace(s, looked_at=s.looked_at + (self._where(s, context),))
-            robot = np.asarray(self._robot_mask.Eval(context), bool) if self._robot_mask.HasValue(context) else None
-            start = time.perf_counter()
-            plan = plan_grasp(obj, match.segment, depth, self.intrinsics, X_WC, match.rotation, cfg.transfer,
-                              robot_mask=robot)
-            planning_s = time.perf_counter() - start
-            s = self._go(s, Phase.TRANSFER, t)
+            s = replace(s, looked_at=s.looked_at + (self._where(s),))
+            plan = PlanRequest(obj, match.segment, s.frame.depth, self.intrinsics, s.frame.X_WC, match.rotation,
+                               cfg.transfer, s.frame.exclude)
+            return self._go(self._ask(s, t, plan), Phase.TRANSFER, t)
+        if s.phase is Phase.TRANSFER:
+            result = self._answer(s, self._planned, context)
+            if result is None:
+                return self._waited_too_long(s, t, "the grasp planner")
+            if result.status is WorkStatus.FAILED:
+                s = self._step_done(s, t, result.reason, compute_s=result.compute_s)
+                return self._end(s, t, Result.FAILED, f"planning the grasp of {req.name!r} failed: {result.reason}",
+                                 step=False)
+            plan: GraspPlan = result.value
             if not plan.ok:
-                s = self._step_done(s, t, plan.reason, compute_s=planning_s)
+                s = self._step_done(s, t, plan.reason, compute_s=result.compute_s)
                 return self._end(s, t, Result.REFUSED,
                                  f"found {req.name!r} but will not grasp it: {plan.reason}", plan=plan, step=False)
-            s = self._step_done(s, t, plan.adjustments(), compute_s=planning_s)
+            s = self._step_done(s, t, plan.adjustments(), compute_s=result.compute_s)
             return self._go(s, Phase.GRASP, t, self._command_for(s, Motion.GRASP, plan=plan))
         if s.phase is Phase.GRASP:
             done, status = self._motion_done(s, context, t)
@@ -389,19 +425,25 @@ class TaskSupervisor(LeafSystem):
             return self._finish_release(s, t)
         return s
 
+    def _waited_too_long(self, s: SupervisorState, t: float, who: str) -> SupervisorState:
+        """Still waiting for `who`'s result; past work_timeout_s the request fails, saying so."""
+        if t - s.step_start > self.config.work_timeout_s:
+            return self._end(s, t, Result.FAILED, f"{who} gave no result within {self.config.work_timeout_s:.0f} s")
+        return s
+
     def _finish_release(self, s, t: float) -> SupervisorState:
         LOG.info("t=%.2f '%s %s': released, idle", t, s.request.intent, s.request.name)
         return replace(SupervisorState(), queue=s.queue, last_sequence=s.last_sequence, outcome=s.outcome,
-                       command=self._command_for(s, Motion.HOLD))
+                       command=self._command_for(s, Motion.HOLD), look=s.look, asked=s.asked)
 
-    def _size_mismatch(self, obj: LearnedObject, match: MatchResult, depth, X_WC) -> str:
+    def _size_mismatch(self, obj: LearnedObject, match: MatchResult, frame: SegmentedFrame) -> str:
         """Why the match's size rules it out ("" when it does not, or the cue is off)."""
         stored = stored_size(obj)
         if not self.config.size_cue or stored is None:
             return ""
-        up_C = X_WC[:3, :3].T @ UP_W
+        up_C = frame.X_WC[:3, :3].T @ UP_W
         try:
-            size = measure_segment(match.segment, depth, self.intrinsics, up_C, self.config.size)
+            size = measure_segment(match.segment, frame.depth, self.intrinsics, up_C, self.config.size)
         except GraspDiagramError as err:
             return f"no size: {err.problem}"
         score = size_similarity(size, stored, self.config.size)
@@ -410,12 +452,14 @@ class TaskSupervisor(LeafSystem):
         return (f"size {100 * size.length:.1f} x {100 * size.width:.1f} cm, stored "
                 f"{100 * stored.length:.1f} x {100 * stored.width:.1f} cm (similarity {score:.2f})")
 
-    def _where(self, s, context) -> str:
-        p = self._pose.Eval(context).translation()
+    @staticmethod
+    def _where(s) -> str:
+        """The view, and where the camera was when its frame was taken."""
+        p = s.frame.X_WC[:3, 3] if s.frame is not None and s.frame.X_WC is not None else np.full(3, np.nan)
         return f"{_view_name(s.view)} (camera at {np.round(p, 2).tolist()})"
 
-    def _next_view(self, s, context, t, why: str) -> SupervisorState:
-        s = replace(s, looked_at=s.looked_at + (self._where(s, context),))
+    def _next_view(self, s, t, why: str) -> SupervisorState:
+        s = replace(s, looked_at=s.looked_at + (self._where(s),))
         if s.view >= self.config.scan_poses:
             where = "; ".join(s.looked_at)
             return self._end(s, t, Result.NOT_FOUND, f"{s.request.name!r} not found; looked at {where}",

@@ -3,11 +3,13 @@
     audio (AudioClip) ─► SpeechRecognizer ─► transcript (Transcript) ─► CommandInterpreter ─► command (Interpretation)
                               ▲ hotwords (list[str]) ◄──────────────────────── known_names ┘
 
-Both systems work in periodic (and forced) unrestricted updates (recognition is heavy): when
-the input carries a new sequence number, the update does the work and holds the result in
-abstract state; the output ports only copy that state (no direct feedthrough, so the
-hotwords loop above is legal). A clip that holds no speech becomes a transcript with an
-`error`, and then a command with intent "unknown": the diagram never throws on bad audio.
+Recognition is heavy: the SpeechRecognizer hands each new clip (a new sequence number) to its
+worker thread (graspdiagram/offload.py) and outputs the transcript once it is visible (at the
+clip's end plus the modelled latency in a simulation, when ready on hardware), so the diagram
+never waits for Whisper. The interpreter's sentence-embedding match takes milliseconds and runs
+in its own update. Output ports only copy state (no direct feedthrough, so the hotwords loop
+above is legal). A clip that holds no speech becomes a transcript with an `error`, and then a
+command with intent "unknown": the diagram never throws on bad audio.
 """
 
 from __future__ import annotations
@@ -23,43 +25,50 @@ from graspdiagram.errors import GraspDiagramError
 from graspdiagram.language import semantic
 from graspdiagram.language.asr import Recognizer, Transcript
 from graspdiagram.language.audio import AudioClip, check_speech
+from graspdiagram.offload import OffloadConfig, OffloadedSystem, WorkRequest
 from graspdiagram.language.interpret import (CONFIRM, ConfirmConfig, Interpretation, interpret_answer,
                                              interpret_transcript)
 
 NamesSource = Callable[[], tuple[list[str], np.ndarray]]
 
 
-class SpeechRecognizer(LeafSystem):
-    """Input `audio` (AudioClip), optional input `hotwords` (list[str]); output `transcript`."""
+SPEECH_LATENCY_S = 0.6  # modelled: Whisper tiny.en on a 2 s clip, 2 cores (docs/results voice bench)
 
-    def __init__(self, recognizer: Recognizer, period_s: float = 0.05):
-        super().__init__()
+
+class SpeechRecognizer(OffloadedSystem):
+    """Input `audio` (AudioClip), optional input `hotwords` (list[str]); outputs `transcript`
+    (the last clip's, once visible) and `result` (its WorkResult: sequence, times, status)."""
+
+    def __init__(self, recognizer: Recognizer, period_s: float = 0.05,
+                 offload: OffloadConfig = OffloadConfig(latency_s=SPEECH_LATENCY_S)):
+        super().__init__("speech", period_s, offload)
         self._recognizer = recognizer
         self._audio = self.DeclareAbstractInputPort("audio", AbstractValue.Make(AudioClip()))
         self._hotwords = self.DeclareAbstractInputPort("hotwords", AbstractValue.Make(list()))
-        self._state = self.DeclareAbstractState(AbstractValue.Make(Transcript()))
         self.DeclareAbstractOutputPort(
-            "transcript", lambda: AbstractValue.Make(Transcript()), self._copy_state,
-            prerequisites_of_calc={self.abstract_state_ticket(self._state)})
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareInitializationUnrestrictedUpdateEvent(self._update)
-        self.DeclareForcedUnrestrictedUpdateEvent(self._update)  # ExecuteForcedEvents: tests, scripts
+            "transcript", lambda: AbstractValue.Make(Transcript()),
+            lambda context, out: out.set_value(self.transcript(context)),
+            prerequisites_of_calc={self.all_state_ticket()})
 
-    def _copy_state(self, context, output) -> None:
-        output.set_value(context.get_abstract_state(self._state).get_value())
+    def transcript(self, context) -> Transcript:
+        result = self.result(context)
+        return result.value if result.value is not None else Transcript()
 
-    def _update(self, context, state) -> None:
+    def request(self, context, state) -> WorkRequest | None:
         clip: AudioClip = self._audio.Eval(context)
-        held: Transcript = context.get_abstract_state(self._state).get_value()
-        if len(clip.samples) == 0 or clip.sequence == held.sequence:
-            return
+        if len(clip.samples) == 0 or clip.sequence == state.requested:
+            return None
         hotwords: Sequence[str] = self._hotwords.Eval(context) if self._hotwords.HasValue(context) else []
+        return WorkRequest(clip.sequence, context.get_time(), (clip, tuple(hotwords)))
+
+    def work(self, request: WorkRequest) -> Transcript:
+        clip, hotwords = request.inputs
         try:
             check_speech(np.asarray(clip.samples), clip.rate, clip.source or "audio clip")
             transcript = self._recognizer.transcribe(clip, hotwords=list(hotwords))
         except GraspDiagramError as err:
             transcript = Transcript(text="", no_speech_prob=1.0, error=err.problem)
-        state.get_mutable_abstract_state(self._state).set_value(replace(transcript, sequence=clip.sequence))
+        return replace(transcript, sequence=clip.sequence)
 
 
 class CommandInterpreter(LeafSystem):

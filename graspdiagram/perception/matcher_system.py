@@ -1,10 +1,11 @@
 """The Matcher: which candidate segment is the object the user asked for (CP-CVV, seed 000).
 
 Inputs
-- `segments`: abstract list[Segment] (crop_rgb / crop_mask are what is matched)
+- `segmented`: abstract SegmentedFrame (its segments' crop_rgb / crop_mask are what is matched)
 - `target_object`: abstract int id or str name of the stored object searched for
 Outputs
-- `match`: abstract MatchResult (typed: status FOUND or why not, scores of every candidate)
+- `match`: abstract MatchResult (typed: status FOUND or why not, scores of every candidate, the
+  look number of the frame it scored)
 - `best_segment`: abstract Segment, or None when not found
 - `score`: [soft vote of the best candidate for the target] (0 when there is none)
 - `aligned_rotation`: [rad] in-plane rotation turning the stored object's image into the
@@ -15,8 +16,8 @@ Eq. 6-7, per candidate). A candidate is the target when the soft vote for the ta
 least `accept_threshold` (paper: 0.9) and, unless disabled, no other stored object scores
 higher for it (one-shot classification, Eq. 7). The best such candidate wins.
 
-The work runs in a periodic unrestricted update, only when the inputs changed; outputs read
-the held result. Stored objects come from a SupportProvider (the ObjectStore satisfies it);
+The work runs on a worker thread (graspdiagram/offload.py), asked whenever the frame or the
+target changes; outputs read the held result. Stored objects come from a SupportProvider (the ObjectStore satisfies it);
 their features are computed once, cached in the provider when it can cache, else in memory.
 """
 
@@ -24,15 +25,17 @@ from __future__ import annotations
 
 import enum
 import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector
 
 from graspdiagram.errors import GraspDiagramError
 from graspdiagram.learning.cpcvv.match import CPCVVMatcher
+from graspdiagram.offload import OffloadConfig, OffloadedSystem, WorkRequest
+from graspdiagram.perception.segmentation.system import SegmentedFrame
 from graspdiagram.values import LearnedObject, Segment
 
 
@@ -94,6 +97,7 @@ class MatchResult:
     candidate_scores: np.ndarray = field(default_factory=lambda: np.zeros(0))  # soft vote vs target
     candidate_best_object: list[str] = field(default_factory=list)  # stored object each resembles most
     detail: str = ""
+    look: int = -1  # the segmented frame's look number it scored (perception/segmentation/system.py)
 
     @property
     def found(self) -> bool:
@@ -184,56 +188,41 @@ class Matcher:
                            score=float(to_target[j]), rotation=float(scores.rotation[j, t_col]), **common)
 
 
-def _fingerprint(segments, target) -> tuple:
-    parts = [repr(target)]
-    for s in segments or []:
-        crc = zlib.crc32(np.ascontiguousarray(s.crop_rgb).tobytes())
-        parts.append((tuple(s.bbox), crc))
-    return tuple(parts)
+MATCH_LATENCY_S = 0.3  # modelled: 10 segments against 15 stored objects, 2 cores (bench cpcvv)
 
 
-class MatcherSystem(LeafSystem):
-    """Drake system around a Matcher (see the module docstring for ports)."""
+class MatcherSystem(OffloadedSystem):
+    """Drake system around a Matcher (see the module docstring for ports); its matching runs on
+    a worker thread (graspdiagram/offload.py)."""
 
-    def __init__(self, matcher: Matcher):
-        super().__init__()
+    def __init__(self, matcher: Matcher, offload: OffloadConfig = OffloadConfig(latency_s=MATCH_LATENCY_S)):
+        super().__init__("matcher", matcher.config.period_s, offload)
         self.matcher = matcher
         # Value[object]: an int id or a str name (or None for "nothing asked").
-        self.DeclareAbstractInputPort("segments", AbstractValue.Make([]))
-        self.DeclareAbstractInputPort("target_object", AbstractValue.Make(None))
+        self._segmented = self.DeclareAbstractInputPort("segmented", AbstractValue.Make(SegmentedFrame()))
+        self._target = self.DeclareAbstractInputPort("target_object", AbstractValue.Make(None))
+        held = {self.all_state_ticket()}
         initial = MatchResult(MatchStatus.NO_TARGET)
-        self._result_index = self.DeclareAbstractState(AbstractValue.Make(initial))
-        self._key_index = self.DeclareAbstractState(AbstractValue.Make(()))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(matcher.config.period_s, 0.0, self._update)
-        held = {self.abstract_state_ticket(self._result_index)}
-        self.DeclareAbstractOutputPort("match", lambda: AbstractValue.Make(initial), self._out_match, held)
+        self.DeclareAbstractOutputPort("match", lambda: AbstractValue.Make(initial),
+                                       lambda c, v: v.set_value(self.match(c)), held)
         self.DeclareAbstractOutputPort("best_segment", lambda: AbstractValue.Make(None),
-                                       self._out_segment, held)
-        self.DeclareVectorOutputPort("score", BasicVector(1), self._out_score, held)
-        self.DeclareVectorOutputPort("aligned_rotation", BasicVector(1), self._out_rotation, held)
+                                       lambda c, v: v.set_value(self.match(c).segment), held)
+        self.DeclareVectorOutputPort("score", BasicVector(1), lambda c, o: o.SetFromVector([self.match(c).score]), held)
+        self.DeclareVectorOutputPort("aligned_rotation", BasicVector(1),
+                                     lambda c, o: o.SetFromVector([self.match(c).rotation]), held)
 
-    def _result(self, context) -> MatchResult:
-        return context.get_abstract_state(self._result_index).get_value()
+    def match(self, context) -> MatchResult:
+        value = self.result(context).value
+        return value if value is not None else MatchResult(MatchStatus.NO_TARGET)
 
-    def _update(self, context, state):
-        seg_port, tgt_port = self.GetInputPort("segments"), self.GetInputPort("target_object")
-        segments = seg_port.Eval(context) if seg_port.HasValue(context) else []
-        target = tgt_port.Eval(context) if tgt_port.HasValue(context) else None
-        key = _fingerprint(segments, target)
-        if key == context.get_abstract_state(self._key_index).get_value():
-            return  # nothing new: keep the held result
-        result = self.matcher.match(list(segments or []), target)
-        state.get_mutable_abstract_state(self._result_index).set_value(result)
-        state.get_mutable_abstract_state(self._key_index).set_value(key)
+    def request(self, context, state) -> WorkRequest | None:
+        frame = self._segmented.Eval(context) if self._segmented.HasValue(context) else SegmentedFrame()
+        target = self._target.Eval(context) if self._target.HasValue(context) else None
+        key = (frame.look, frame.time, target)
+        if key == state.requested_key:
+            return None  # nothing new: keep the held result
+        return WorkRequest(state.requested + 1, frame.time, (frame, target), key=key)
 
-    def _out_match(self, context, value):
-        value.set_value(self._result(context))
-
-    def _out_segment(self, context, value):
-        value.set_value(self._result(context).segment)
-
-    def _out_score(self, context, out):
-        out.SetFromVector([self._result(context).score])
-
-    def _out_rotation(self, context, out):
-        out.SetFromVector([self._result(context).rotation])
+    def work(self, request: WorkRequest) -> MatchResult:
+        frame, target = request.inputs
+        return replace(self.matcher.match(list(frame.segments), target), look=frame.look)

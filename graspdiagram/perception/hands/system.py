@@ -5,10 +5,11 @@ Output `hand_landmarks`: list[HandLandmarks] (best first; empty when no hand is 
   (ImageDepth32F, optional; with it the landmarks carry 3D points in the camera frame).
 - SimHandTrackerSystem: input `body_poses` (the plant's body poses output); the camera pose is
   fixed (X_WC) or read from the optional `camera_pose` input (RigidTransform).
-Input `enabled` (bool, optional): while false nothing is tracked and the output is empty (the
-imitation supervisor tracks hands only while it waits for a person's grasp; MediaPipe on every
-frame would take a core from the rest of the diagram).
-Tracking runs in a periodic unrestricted update (and at initialization), held in state.
+Input `enabled` (bool, optional): while false nothing is tracked (the imitation supervisor tracks
+hands only while it waits for a person's grasp; MediaPipe on every frame would take a core from
+the rest of the diagram). Tracking runs on a worker thread (graspdiagram/offload.py); output
+`result` (WorkResult) says which frame (its time) the landmarks held come from, so a consumer
+takes only hands seen after it started looking.
 """
 
 from __future__ import annotations
@@ -16,67 +17,77 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
+from graspdiagram.offload import OffloadConfig, OffloadedSystem, WorkRequest, frozen
 from graspdiagram.perception.hands import hand_model
 from graspdiagram.perception.hands.mediapipe_tracker import MediaPipeHandTracker
 from graspdiagram.perception.hands.sim_tracker import SimHandTracker, SimTrackerConfig
 from graspdiagram.values import CameraIntrinsics
 
 
-class _HandTrackerSystem(LeafSystem):
-    def __init__(self, period: float):
-        super().__init__()
-        self._state = self.DeclareAbstractState(AbstractValue.Make([]))
+MEDIAPIPE_LATENCY_S = 0.05  # modelled: MediaPipe Hands on a 640x480 frame, 2 cores (bench registration)
+
+
+class _HandTrackerSystem(OffloadedSystem):
+    """Each update while enabled asks for the frame then in view; subclasses say how (`_inputs`,
+    on the update) and track it (`_track`, on the worker thread)."""
+
+    def __init__(self, name: str, period: float, offload: OffloadConfig):
+        super().__init__(name, period, offload)
         self._enabled = self.DeclareAbstractInputPort("enabled", AbstractValue.Make(True))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
-        self.DeclareInitializationUnrestrictedUpdateEvent(self._update)
         self.DeclareAbstractOutputPort(
             "hand_landmarks",
             lambda: AbstractValue.Make([]),
-            self._output,
-            prerequisites_of_calc={self.abstract_state_ticket(self._state)},
+            lambda context, out: out.set_value(list(self.result(context).value or [])),
+            prerequisites_of_calc={self.all_state_ticket()},
         )
 
-    def _track(self, context) -> list | None:
+    def _inputs(self, context):
         raise NotImplementedError
 
-    def _update(self, context, state) -> None:
-        if self._enabled.HasValue(context) and not self._enabled.Eval(context):
-            state.get_mutable_abstract_state(self._state).set_value([])
-            return
-        hands = self._track(context)
-        if hands is not None:
-            state.get_mutable_abstract_state(self._state).set_value(hands)
+    def _track(self, inputs) -> list:
+        raise NotImplementedError
 
-    def _output(self, context, output) -> None:
-        output.set_value(list(context.get_abstract_state(self._state).get_value()))
+    def request(self, context, state) -> WorkRequest | None:
+        if self._enabled.HasValue(context) and not self._enabled.Eval(context):
+            return None
+        inputs = self._inputs(context)
+        return None if inputs is None else WorkRequest(state.requested + 1, context.get_time(), inputs)
+
+    def work(self, request: WorkRequest) -> list:
+        return self._track(request.inputs)
 
 
 class MediaPipeHandTrackerSystem(_HandTrackerSystem):
-    def __init__(self, intrinsics: CameraIntrinsics | None = None, tracker=None, period: float = 0.1):
+    def __init__(self, intrinsics: CameraIntrinsics | None = None, tracker=None, period: float = 0.1,
+                 offload: OffloadConfig = OffloadConfig(latency_s=MEDIAPIPE_LATENCY_S)):
         if tracker is None:
             tracker = MediaPipeHandTracker()
         self.tracker = tracker
         self.intrinsics = intrinsics
-        super().__init__(period)
+        super().__init__("mediapipe", period, offload)
         self._color = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
         self._depth = self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
 
-    def _track(self, context):
+    def _inputs(self, context):
         if not self._color.HasValue(context):
             return None
-        rgb = np.ascontiguousarray(self._color.Eval(context).data[:, :, :3])
+        rgb = frozen(np.ascontiguousarray(self._color.Eval(context).data[:, :, :3]))
         depth = None
         if self._depth.HasValue(context) and self.intrinsics is not None:
-            depth = self._depth.Eval(context).data[:, :, 0]
+            depth = frozen(self._depth.Eval(context).data[:, :, 0])
+        return rgb, depth
+
+    def _track(self, inputs) -> list:
+        rgb, depth = inputs
         return self.tracker.detect(rgb, depth, self.intrinsics if depth is not None else None)
 
 
 class SimHandTrackerSystem(_HandTrackerSystem):
     def __init__(self, plant, hand_instance, intrinsics: CameraIntrinsics, X_WC=None,
-                 config: SimTrackerConfig | None = None, period: float = 0.1):
+                 config: SimTrackerConfig | None = None, period: float = 0.1,
+                 offload: OffloadConfig = OffloadConfig()):
         self.tracker = SimHandTracker(config)
         self.intrinsics = intrinsics
         self.X_WC = None if X_WC is None else (X_WC if isinstance(X_WC, RigidTransform)
@@ -86,17 +97,20 @@ class SimHandTrackerSystem(_HandTrackerSystem):
         for name in hand_model.KEYPOINT_NAMES:
             frame = plant.GetFrameByName(name, hand_instance)
             self._keypoints.append((int(frame.body().index()), frame.GetFixedPoseInBodyFrame()))
-        super().__init__(period)
+        super().__init__("sim_hand", period, offload)
         self._poses = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()] * plant.num_bodies()))
         self._camera = self.DeclareAbstractInputPort("camera_pose", AbstractValue.Make(RigidTransform()))
 
-    def _track(self, context):
+    def _inputs(self, context):
         if not self._poses.HasValue(context):
             return None
         poses = self._poses.Eval(context)
         X_WC = self._camera.Eval(context) if self._camera.HasValue(context) else self.X_WC
         if X_WC is None:
             return None
-        points = np.array([(poses[b] @ X_BF).translation() for b, X_BF in self._keypoints])
+        return frozen([(poses[b] @ X_BF).translation() for b, X_BF in self._keypoints]), X_WC
+
+    def _track(self, inputs) -> list:
+        points, X_WC = inputs
         return self.tracker.landmarks_from_points(points, X_WC, self.intrinsics)
