@@ -62,4 +62,4 @@ test: setup test-extras system-deps
 	$(PY) -m pytest -q
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) $(FRANKY_VENV) build *.egg-info

@@ -326,7 +326,8 @@ def test_the_gen3_bridge_drives_kortex_through_lcm(fake_arm):
     for _ in range(3):
         bridge.tick()
     assert bridge.condition.text == "zero speed: stale command"
-    assert len(fake_arm.called("BaseClient.Stop")) == 1 and len(fake_arm.called("BaseClient.SendJointSpeedsCommand")) == 6
+    assert len(fake_arm.called("BaseClient.Stop")) == 1
+    assert len(fake_arm.called("BaseClient.SendJointSpeedsCommand")) == 6
     assert fake_arm.speed_deg == [0.0] * 7
 
     # the 2F-85: one position command (a 0-1 closing fraction), its feedback back as a width
@@ -347,7 +348,8 @@ def test_the_gen3_bridge_drives_kortex_through_lcm(fake_arm):
     tail = fake_arm.names()[-5:]
     assert tail == ["BaseClient.Stop", "SessionManager.CloseSession", "SessionManager.CloseSession",
                     "TCPTransport.disconnect", "UDPTransport.disconnect"]
-    assert fake_arm.sessions == {} and all(c["timeout_ms"] == 1000 for c in fake_arm.called("SessionManager.CloseSession"))
+    assert fake_arm.sessions == {}
+    assert [c["timeout_ms"] for c in fake_arm.called("SessionManager.CloseSession")] == [1000, 1000]
 
 
 def test_a_kortex_error_stops_the_gen3_and_says_which_call_failed(fake_arm, caplog):
@@ -362,8 +364,8 @@ def test_a_kortex_error_stops_the_gen3_and_says_which_call_failed(fake_arm, capl
     bridge.tick()
     assert fake_arm.speed_deg == pytest.approx([np.degrees(0.2)] * 7)
     # the arm refuses a gripper command: logged, the arm goes on (as with the Franka Hand)
-    fake_arm.fail_on("BaseClient.SendGripperCommand", KServerException(Errors_pb2.ERROR_DEVICE, Errors_pb2.INVALID_PARAM,
-                                                                       "no gripper on the tool port"))
+    refusal = KServerException(Errors_pb2.ERROR_DEVICE, Errors_pb2.INVALID_PARAM, "no gripper on the tool port")
+    fake_arm.fail_on("BaseClient.SendGripperCommand", refusal)
     lcm.Publish("ROBOTIQ_2F85_COMMAND", wsg_command(10.0, 20.0).encode())
     lcm.HandleSubscriptions(0)
     with caplog.at_level(logging.ERROR, logger="graspdiagram.drivers"):
@@ -595,8 +597,10 @@ def test_the_panda_bridge_moves_franky_sim_through_lcm_and_holds_on_stale_comman
     assert np.max(np.abs(np.array(result["q_moved"]) - target)) < 0.005  # the simulated robot got there
     assert np.max(np.abs(np.array(result["q_moved"]) - q0)) > 0.09
     assert result["control_mode"] == POSITION_MODE
-    # pylibfranka's joint position control runs throughout (kMove); franky's motion ends at the target (kIdle)
-    assert result["robot_mode"] == (lcmt_panda_status.kIdle if backend == "franky" else lcmt_panda_status.kMove)
+    # no reflex: pylibfranka's joint position control runs throughout (kMove); franky's motion ends at
+    # the target (kIdle, kMove while it still settles)
+    modes = (lcmt_panda_status.kIdle, lcmt_panda_status.kMove) if backend == "franky" else (lcmt_panda_status.kMove,)
+    assert result["robot_mode"] in modes
     # franky paces the loop at 1 kHz; pylibfranka's readOnce waits for franky-sim's next state, which
     # on two shared cores comes at 500-900 Hz. Either way the loop must not stall while the hand moves
     # (pylibfranka's Gripper.move holds the GIL for the whole motion, 0.5 s here: in a thread of the

@@ -11,7 +11,8 @@ from pydrake.systems.sensors import ImageRgba8U
 
 from graspdiagram.control.servo import (DemoMotion, Phase, ServoConfig, SingleDemoServo, grasp_angle_difference,
                                         is_settled, search_spiral)
-from graspdiagram.perception.grasp_net_system import GraspNetSystem, ModelSlot, analyse
+from graspdiagram.perception.grasp_net_system import GraspNetSystem, analyse
+from graspdiagram.single_demo.trainer import TrainedNet
 from graspdiagram.station import ports
 from graspdiagram.station.ports import EeCommandMode
 from tests.grasp_fixtures import synthetic_frame
@@ -33,7 +34,7 @@ def _servo_loop(net, rgb, seconds, config=ServoConfig(), demo_frame=None):
     """Net + servo with a fixed image and fixed poses; returns outputs after `seconds`.
     With a demonstration frame the servo aims where the net sees the object in it."""
     builder = DiagramBuilder()
-    grasp_net = builder.AddSystem(GraspNetSystem(ModelSlot(net), period=0.1))
+    grasp_net = builder.AddSystem(GraspNetSystem(period=0.1))
     motion = MOTION
     if demo_frame is not None:
         reference = analyse(net, demo_frame)
@@ -43,7 +44,9 @@ def _servo_loop(net, rgb, seconds, config=ServoConfig(), demo_frame=None):
     diagram = builder.Build()
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
-    grasp_net.GetInputPort(ports.COLOR_IMAGE).FixValue(grasp_net.GetMyMutableContextFromRoot(root), _image(rgb))
+    grasp_context = grasp_net.GetMyMutableContextFromRoot(root)
+    grasp_net.GetInputPort(ports.COLOR_IMAGE).FixValue(grasp_context, _image(rgb))
+    grasp_net.GetInputPort("model").FixValue(grasp_context, TrainedNet(net, {}))
     servo_context = servo.GetMyMutableContextFromRoot(root)
     servo.GetInputPort(ports.EE_POSE).FixValue(servo_context, X_WG)
     servo.GetInputPort(ports.CAMERA_POSE).FixValue(servo_context, X_WC)

@@ -15,41 +15,29 @@ from graspdiagram.harness.rehearsal import build_rehearsal
 from graspdiagram.harness.single_demo_runner import SingleDemoRunner
 from graspdiagram.inbox import Inbox
 from graspdiagram.learning.grasp_train import TrainConfig
-from graspdiagram.perception.grasp_net_system import GraspActivation, ModelSlot
+from graspdiagram.offload import WorkResult, WorkStatus
+from graspdiagram.perception.grasp_net_system import GraspActivation
 from graspdiagram.scenario import ObjectPlacement, Pose, Scenario
 from graspdiagram.single_demo.diagram import build_single_demo_diagram
 from graspdiagram.single_demo.monitor import AttemptMonitor
 from graspdiagram.single_demo.pipeline import SingleDemoConfig
 from graspdiagram.single_demo.supervisor import Attempt, Demonstrate, Learn, Phase, SingleDemoSupervisor
-from graspdiagram.single_demo.trainer import BackgroundTrainer
+from graspdiagram.single_demo.trainer import TrainedNet, Trainer
 from graspdiagram.station import ports
 from graspdiagram.station.ports import EeCommandMode
 from graspdiagram.values import Demonstration
 
 
-class _RecordingTrainer:
-    """Stands in for the BackgroundTrainer: records what it was asked to train, never finishes."""
-
-    def __init__(self):
-        self.started = []
-
-    def start(self, demo):
-        self.started.append(demo)
-
-    def result(self):
-        return None
-
-
-def _supervisor_context(inbox, trainer=None, slot=None):
+def _supervisor_context(inbox):
     """The supervisor alone in a Simulator, its inputs fixed: (system, simulator, context)."""
-    supervisor = SingleDemoSupervisor(inbox, trainer or BackgroundTrainer(), slot or ModelSlot(), "panda",
-                                      RigidTransform(), open_width=0.08, grasp_force=40.0)
+    supervisor = SingleDemoSupervisor(inbox, "panda", RigidTransform(), open_width=0.08, grasp_force=40.0)
     simulator = Simulator(supervisor)
     context = simulator.get_mutable_context()
     supervisor.GetInputPort(ports.EE_POSE).FixValue(context, RigidTransform([0.5, 0.0, 0.4]))
     supervisor.GetInputPort(ports.COLOR_IMAGE).FixValue(context, ImageRgba8U(64, 48))
     supervisor.GetInputPort("servo_status").FixValue(context, ServoStatus())
     supervisor.GetInputPort("results").FixValue(context, ())
+    supervisor.GetInputPort("train_result").FixValue(context, WorkResult())
     supervisor.GetInputPort("servo_" + ports.EE_POSE_COMMAND).FixValue(context, RigidTransform())
     supervisor.GetInputPort("servo_" + ports.EE_TWIST_COMMAND).FixValue(context, np.zeros(6))
     supervisor.GetInputPort("servo_" + ports.EE_COMMAND_MODE).FixValue(context, EeCommandMode.TWIST)
@@ -95,9 +83,9 @@ def test_a_demonstration_is_played_as_pose_commands_and_a_script_without_a_frame
     assert status.refusals == 2 and "busy (demonstrate)" in status.message
 
 
-def test_a_demonstration_recorded_elsewhere_is_learned_the_last_net_leaves_the_slot():
-    inbox, trainer, slot = Inbox(), _RecordingTrainer(), ModelSlot(object())
-    supervisor, simulator, context = _supervisor_context(inbox, trainer, slot)
+def test_a_demonstration_recorded_elsewhere_is_learned_and_the_trained_net_goes_out():
+    inbox = Inbox()
+    supervisor, simulator, context = _supervisor_context(inbox)
     demo = Demonstration(object_name="box", arm="panda", X_WHover=RigidTransform([0.5, 0.0, 0.3]).GetAsMatrix4(),
                          X_WGrasp=np.eye(4), gripper_width=0.0, gripper_force=40.0,
                          hover_rgb=np.zeros((48, 64, 3), np.uint8))
@@ -105,10 +93,23 @@ def test_a_demonstration_recorded_elsewhere_is_learned_the_last_net_leaves_the_s
     simulator.AdvanceTo(0.05)
     status = supervisor.GetOutputPort("status").Eval(context)
     assert status.phase == Phase.TRAIN and status.refusals == 0
-    assert trainer.started == [demo] and slot.get() is None
+    asked = supervisor.GetOutputPort("train_request").Eval(context)
+    assert asked.inputs is demo and supervisor.GetOutputPort("model").Eval(context) is None
     # The start pose keeps the hover's height and orientation, over the start point.
     assert np.allclose(status.X_WStart.translation(), [0.49, 0.0, 0.3])
     assert supervisor.GetOutputPort(ports.EE_COMMAND_MODE).Eval(context) == EeCommandMode.HOLD
+    # an older request's result is not this one's; the answer to this one is taken
+    weak = TrainedNet(object(), {"val_accuracy": 0.5, "iterations": 10})
+    supervisor.GetInputPort("train_result").FixValue(
+        context, WorkResult(WorkStatus.DONE, asked.sequence - 1, 0.0, 0.05, weak))
+    simulator.AdvanceTo(0.15)
+    assert supervisor.GetOutputPort("status").Eval(context).phase == Phase.TRAIN
+    supervisor.GetInputPort("train_result").FixValue(
+        context, WorkResult(WorkStatus.DONE, asked.sequence, 0.0, 0.15, weak))
+    simulator.AdvanceTo(0.25)
+    status = supervisor.GetOutputPort("status").Eval(context)
+    assert status.phase == Phase.WAIT_DEMO and "reached only 50%" in status.message  # turned down
+    assert supervisor.GetOutputPort("model").Eval(context) is None
 
 
 def _monitor_context(gripper_z, width=0.03):
@@ -146,17 +147,17 @@ def test_the_monitor_says_held_after_a_lift_with_the_fingers_stopped_and_a_servo
 def test_one_diagram_demonstrates_trains_in_the_background_and_grasps_twice():
     scenario = Scenario(arm="panda", objects=[ObjectPlacement("small_box", pose=Pose([0.5, 0.0, 0.0], [0, 0, 20]))])
     config = SingleDemoConfig(train=TrainConfig(iterations=150, eval_every=50))
-    built = build_single_demo_diagram(scenario, BackgroundTrainer(config), config)
+    built = build_single_demo_diagram(scenario, Trainer(config), config)
     runner = SingleDemoRunner(built, scenario)
     with pytest.raises(GraspDiagramError, match="demonstrate first"):
         runner.attempt("small_box")
     demo = runner.demonstrate("small_box")
     assert demo.extra["demo_lift_m"] > 0.03  # the demonstrator's own grasp worked
-    assert runner.status.phase == Phase.TRAIN and built.slot.get() is None  # no net yet, diagram running
+    assert runner.status.phase == Phase.TRAIN and runner.status.model is None  # no net yet, diagram running
     t_trained = runner.time
     info = runner.wait_trained()
     assert info["init"] == "scratch" and info["val_accuracy"] > 0.9
-    assert built.slot.get() is not None and runner.time > t_trained  # swapped in while it ran
+    assert runner.status.model is not None and runner.time > t_trained  # swapped in while it ran
     diagram_before = built.diagram
     for xyz, yaw in (([0.45, 0.06, 0.0], 70), ([0.53, -0.05, 0.0], -40)):
         result = runner.attempt("small_box", Pose(xyz, [0, 0, yaw]).to_rigid_transform())

@@ -36,7 +36,7 @@ from graspdiagram.single_demo.diagram import build_single_demo_diagram
 from graspdiagram.single_demo.pipeline import SingleDemoConfig
 from graspdiagram.harness.rehearsal import build_process_rehearsal, build_rehearsal
 from graspdiagram.harness.single_demo_runner import SingleDemoRunner, record_demonstration
-from graspdiagram.single_demo.trainer import BackgroundTrainer
+from graspdiagram.single_demo.trainer import Trainer
 from graspdiagram.values import Demonstration
 
 GRASP_SETS = grasp_sets("single-demo")
@@ -67,7 +67,7 @@ def object_trials(shared: tuple[Scenario, SingleDemoConfig, list[Demonstration],
     base, config, demos, station = shared
     scenario = dataclasses.replace(base, objects=[ObjectPlacement(name, pose=DEMO_POSE)],
                                    placement=RandomPlacement(workspace=TRIAL_AREA))
-    trainer = BackgroundTrainer(config, earlier=demos[:k], seed=seed)
+    trainer = Trainer(config, earlier=demos[:k], seed=seed)
     if station is BenchStation.HWSIM_PROCESS:
         with hwsim_process(rehearsal_scenario(scenario)) as child:
             rehearsal = build_process_rehearsal(scenario, name, trainer, config)
@@ -82,7 +82,7 @@ def object_trials(shared: tuple[Scenario, SingleDemoConfig, list[Demonstration],
 def _run_object(runner: SingleDemoRunner, name: str, config: SingleDemoConfig, trials: list) -> dict:
     runner.demonstrate(name, camera_height=config.hover_camera_height, grasp_force=config.grasp_force)
     info = runner.wait_trained()
-    info["frame_ms"] = frame_forward_ms(runner.built.slot.get(), runner.status.demonstration.hover_rgb)
+    info["frame_ms"] = frame_forward_ms(runner.status.model.net, runner.status.demonstration.hover_rgb)
     rows = []
     for i, x, y, turn in trials:
         pose = Pose([x, y, 0.0], [0.0, 0.0, DEMO_POSE.rpy_deg[2] + turn])

@@ -24,7 +24,7 @@ from graspdiagram.single_demo.diagram import SingleDemoDiagram, build_single_dem
 from graspdiagram.single_demo.pipeline import SingleDemoConfig
 from graspdiagram.harness.single_demo_runner import RunnerConfig, SingleDemoRunner
 from graspdiagram.harness.world import HwsimProcessWorld, SimulatedWorld, World
-from graspdiagram.single_demo.trainer import BackgroundTrainer
+from graspdiagram.single_demo.trainer import Trainer
 from graspdiagram.station.hardware.bus import make_lcm
 from graspdiagram.station.hardware.clock import SIMULATION
 
@@ -50,7 +50,7 @@ def one_process_scenario(scenario: Scenario) -> Scenario:
                                                                       time_scale=1.0))
 
 
-def build_rehearsal(scenario: Scenario, instance: str, trainer: BackgroundTrainer | None = None,
+def build_rehearsal(scenario: Scenario, instance: str, trainer: Trainer | None = None,
                     config: SingleDemoConfig = SingleDemoConfig()) -> Rehearsal:
     """The hardware single-demo diagram and hwsim (the scenario's arm, objects and cameras) on
     one memq bus, in one outer diagram, both on the simulation clock at the scenario's real
@@ -66,7 +66,7 @@ def build_rehearsal(scenario: Scenario, instance: str, trainer: BackgroundTraine
     return Rehearsal(built, SimulatedWorld(hwsim.station), diagram)
 
 
-def build_process_rehearsal(scenario: Scenario, instance: str, trainer: BackgroundTrainer | None = None,
+def build_process_rehearsal(scenario: Scenario, instance: str, trainer: Trainer | None = None,
                             config: SingleDemoConfig = SingleDemoConfig(),
                             meshcat=None) -> Rehearsal:
     """The hardware single-demo diagram on the scenario's bus (its hardware.lcm_url) for hwsim in

@@ -25,7 +25,7 @@ from graspdiagram.single_demo.pipeline import SingleDemoConfig, meta_init_for
 from graspdiagram.harness.rehearsal import build_process_rehearsal
 from graspdiagram.harness.single_demo_runner import SingleDemoRunner
 from graspdiagram.harness.teleop import record_demonstration_interactive
-from graspdiagram.single_demo.trainer import BackgroundTrainer
+from graspdiagram.single_demo.trainer import Trainer
 from graspdiagram.station.objects import object_info
 from graspdiagram.store import ObjectStore
 
@@ -78,7 +78,7 @@ def run_single_demo_session(args, say: Callable[[str], None] = print) -> dict:
         earlier = [d for d in store.list_demonstrations(arm=scenario.arm) if d.object_name != name]
         meta_init = load_meta_init(store, scenario.arm, earlier) if earlier else None
     # ONE diagram for the whole run: demonstrate, train in the background, attempt after attempt.
-    trainer = BackgroundTrainer(config, earlier=earlier, seed=args.seed, meta_init=meta_init)
+    trainer = Trainer(config, earlier=earlier, seed=args.seed, meta_init=meta_init)
     if args.hardware:
         # the hardware station on the scenario's bus; the object moved and judged over the world
         # channel of graspdiagram hwsim running beside it (a real arm has no world channel)
@@ -106,7 +106,7 @@ def run_single_demo_session(args, say: Callable[[str], None] = print) -> dict:
         + (", cached Reptile initialisation" if meta_init is not None else "") + ") while the diagram runs")
     info = {**runner.wait_trained(progress=True), "demo_id": demo.id}  # raises if the net is turned down
     with ObjectStore(args.store) as store:
-        path = save_grasp_net(weights_path(store, demo.id), built.slot.get(), {"demo_id": demo.id, "training": info})
+        path = save_grasp_net(weights_path(store, demo.id), runner.status.model.net, {"demo_id": demo.id, "training": info})
         store.set_demonstration_weights(demo.id, str(path))
         all_demos = store.list_demonstrations(arm=scenario.arm)
     say(f"   {info['iterations']} iterations in {info['train_seconds']:.1f} s, validation accuracy "

@@ -190,7 +190,9 @@ class SingleDemoRunner:
     def wait_trained(self, progress: bool = False) -> dict:
         """Simulates in real time (the robot holding, as it would) until the network is trained
         and the arm is back at the start pose; returns the training record. Raises where the
-        supervisor turned the network down (its message says why)."""
+        supervisor turned the network down (its message says why). In a simulation the
+        training's result comes out TRAINING_LATENCY_S after it was asked, or once it is done
+        if it takes longer (the diagram then waits for it)."""
         trainer, wall_end = self.built.trainer, time.monotonic() + self.config.train_timeout_s
         self.simulator.set_target_realtime_rate(0.0)  # paced by the sleeps below
         with tqdm(total=100, desc="training", unit="%", disable=not progress, mininterval=1.0) as bar:

@@ -2,12 +2,14 @@
 
 The forward pass happens in a periodic unrestricted update at the camera rate and its result
 (a GraspActivation) is held in state, so output evaluation is free and the simulation's
-cost of the network is one forward pass per frame.
+cost of the network is one forward pass per frame. It is the one perception step that runs in
+its own update rather than on a worker thread (graspdiagram/offload.py): a forward pass takes
+about 3 ms on 2 cores (bench single-demo's frame_ms), and a worker would add up to a camera
+period of delay to every frame the servo closes its loop on.
 """
 
 from __future__ import annotations
 
-import threading
 import time
 from dataclasses import dataclass
 
@@ -31,23 +33,6 @@ class GraspActivation:
     quality_map: np.ndarray | None = None  # (H', W')
     frame_time: float = -1.0  # simulation time of the frame
     forward_ms: float = 0.0
-
-
-class ModelSlot:
-    """A thread-safe holder for the current network, so training can swap it in while the
-    diagram runs (None: no model yet)."""
-
-    def __init__(self, net: GraspNet | None = None):
-        self._lock = threading.Lock()
-        self._net = net
-
-    def set(self, net: GraspNet | None) -> None:
-        with self._lock:
-            self._net = net
-
-    def get(self) -> GraspNet | None:
-        with self._lock:
-            return self._net
 
 
 def analyse(net: GraspNet, rgb: np.ndarray, radius: int = 3) -> GraspActivation:
@@ -83,21 +68,23 @@ def analyse(net: GraspNet, rgb: np.ndarray, radius: int = 3) -> GraspActivation:
 
 
 class GraspNetSystem(LeafSystem):
-    """color_image -> activation (GraspActivation), updated every `period` seconds."""
+    """color_image, model (an object with a `net`: the TrainedNet in use, or None) ->
+    activation (GraspActivation), updated every `period` seconds."""
 
-    def __init__(self, model: ModelSlot, period: float = 0.1, threads: int = 2):
+    def __init__(self, period: float = 0.1, threads: int = 2):
         super().__init__()
-        self._model = model
         self._threads = threads
         self._image = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
+        self._model = self.DeclareAbstractInputPort("model", AbstractValue.Make(None))
         self._state = self.DeclareAbstractState(AbstractValue.Make(GraspActivation()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
         self.DeclareStateOutputPort("activation", self._state)
 
     def _update(self, context, state):
-        net = self._model.get()
-        if net is None:  # no model yet: nothing to look at (and no frame rendered for it)
+        model = self._model.Eval(context) if self._model.HasValue(context) else None
+        if model is None:  # no model yet: nothing to look at (and no frame rendered for it)
             return
+        net = model.net
         image = self._image.Eval(context)
         if image.width() == 0:
             return

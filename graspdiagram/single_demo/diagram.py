@@ -6,11 +6,12 @@ simulated for the whole run: demonstrate -> background training -> many grasp at
                               │ └─results── AttemptMonitor ◄── station (ee_pose, gripper_state)
                   servo_*, status                ▲ status
     station color_image ─► GraspNetSystem ─activation─► SingleDemoServo ◄─attempt, motion─ supervisor
-                           (the net in a ModelSlot: the BackgroundTrainer swaps it in)
+                           ▲ model ── supervisor ─train_request─► Trainer* ─train_result─► supervisor
 
 The supervisor plays the operator's demonstration, takes the hover frame and the grasp pose,
-starts training in the background while the diagram runs, puts the trained network into the
-slot the GraspNetSystem reads, and starts each attempt through the servo's `attempt` input;
+asks the Trainer (* on a worker thread, graspdiagram/offload.py) while the diagram runs, hands
+the trained network to the GraspNetSystem on its `model` port, and starts each attempt through
+the servo's `attempt` input;
 the AttemptMonitor says when each attempt is over and whether the gripper holds something (the
 robot's own belief; whether the object rose is judged outside, by the harness, on the world's
 true poses). The world outside (a scripted operator, a bench moving the object, a person) only
@@ -26,12 +27,13 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from graspdiagram.control.servo import SingleDemoServo
 from graspdiagram.errors import GraspDiagramError
 from graspdiagram.inbox import Inbox
-from graspdiagram.perception.grasp_net_system import GraspNetSystem, ModelSlot
+from graspdiagram.offload import OffloadConfig, Timing
+from graspdiagram.perception.grasp_net_system import GraspNetSystem
 from graspdiagram.scenario import Scenario
 from graspdiagram.single_demo.monitor import AttemptMonitor, MonitorConfig
 from graspdiagram.single_demo.pipeline import SingleDemoConfig
 from graspdiagram.single_demo.supervisor import SingleDemoSupervisor, SupervisorConfig
-from graspdiagram.single_demo.trainer import BackgroundTrainer
+from graspdiagram.single_demo.trainer import TRAINING_LATENCY_S, Trainer, trainer_system
 from graspdiagram.station import ports
 from graspdiagram.station.factory import make_station
 
@@ -49,18 +51,21 @@ class SingleDemoDiagram:
     servo: SingleDemoServo
     monitor: AttemptMonitor
     inbox: Inbox
-    slot: ModelSlot
-    trainer: BackgroundTrainer
+    trainer: Trainer
 
 
-def build_single_demo_diagram(scenario: Scenario, trainer: BackgroundTrainer | None = None,
+def build_single_demo_diagram(scenario: Scenario, trainer: Trainer | None = None,
                               config: SingleDemoConfig = SingleDemoConfig(),
                               supervisor_config: SupervisorConfig = SupervisorConfig(),
                               monitor_config: MonitorConfig = MonitorConfig(),
-                              meshcat=None, hardware: bool = False, lcm=None) -> SingleDemoDiagram:
+                              meshcat=None, hardware: bool = False, lcm=None,
+                              timing: Timing | None = None) -> SingleDemoDiagram:
     """The single-demo diagram for the scenario's arm, on the simulated station or (hardware=True)
-    on the hardware station speaking on `lcm` (default: the scenario's bus)."""
-    trainer = trainer or BackgroundTrainer(config)
+    on the hardware station speaking on `lcm` (default: the scenario's bus). `timing`: when the
+    training's result is visible (graspdiagram/offload.py; None: MODELLED in simulation,
+    REALTIME on hardware)."""
+    trainer = trainer or Trainer(config)
+    timing = timing or (Timing.REALTIME if hardware else Timing.MODELLED)
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", make_station(
         scenario, meshcat, hardware=hardware, render_on_demand=not hardware, lcm=lcm))
@@ -68,9 +73,8 @@ def build_single_demo_diagram(scenario: Scenario, trainer: BackgroundTrainer | N
     if camera is None:
         raise GraspDiagramError("the single-demo servo needs the wrist camera; the scenario has none",
                                 "add cameras: {wrist: {...}} to the scenario (or leave cameras out for the default)")
-    slot = ModelSlot()
     # The net runs with as many torch threads as training has: a scale-out task holds fewer CPUs.
-    grasp_net = builder.AddNamedSystem("grasp_net", GraspNetSystem(slot, period=1.0 / camera.fps,
+    grasp_net = builder.AddNamedSystem("grasp_net", GraspNetSystem(period=1.0 / camera.fps,
                                                                    threads=config.train.threads))
     builder.Connect(station.GetOutputPort(ports.COLOR_IMAGE), grasp_net.GetInputPort(ports.COLOR_IMAGE))
     servo = builder.AddNamedSystem("servo", SingleDemoServo((camera.width, camera.height), config.servo))
@@ -80,8 +84,12 @@ def build_single_demo_diagram(scenario: Scenario, trainer: BackgroundTrainer | N
 
     inbox = Inbox()
     supervisor = builder.AddNamedSystem("supervisor", SingleDemoSupervisor(
-        inbox, trainer, slot, scenario.arm, station.X_GC, station.arm.max_width,
-        config.grasp_force, supervisor_config))
+        inbox, scenario.arm, station.X_GC, station.arm.max_width, config.grasp_force, supervisor_config))
+    training = builder.AddNamedSystem("trainer", trainer_system(
+        trainer, supervisor_config.period, OffloadConfig(timing, TRAINING_LATENCY_S)))
+    builder.Connect(supervisor.GetOutputPort("train_request"), training.GetInputPort("request"))
+    builder.Connect(training.GetOutputPort("result"), supervisor.GetInputPort("train_result"))
+    builder.Connect(supervisor.GetOutputPort("model"), grasp_net.GetInputPort("model"))
     for name in (ports.EE_POSE, ports.COLOR_IMAGE):
         builder.Connect(station.GetOutputPort(name), supervisor.GetInputPort(name))
     builder.Connect(servo.GetOutputPort("status"), supervisor.GetInputPort("servo_status"))
@@ -105,4 +113,4 @@ def build_single_demo_diagram(scenario: Scenario, trainer: BackgroundTrainer | N
     builder.ExportOutput(servo.GetOutputPort("status"), "servo_status")
     diagram = builder.Build()
     diagram.set_name(f"single_demo_{scenario.arm}")
-    return SingleDemoDiagram(diagram, station, supervisor, grasp_net, servo, monitor, inbox, slot, trainer)
+    return SingleDemoDiagram(diagram, station, supervisor, grasp_net, servo, monitor, inbox, trainer)

@@ -6,8 +6,9 @@ attempt after attempt, as a Drake LeafSystem state machine in one long-lived dia
          end-effector waypoints; the hover frame is taken at the end of the "frame" segment,
          the grasp pose read at the end of the "close" segment
          (or -- Learn(demonstration) -->, for one recorded elsewhere)
-      --> train: the BackgroundTrainer trains in its thread while the diagram keeps running;
-          its network goes into the ModelSlot the GraspNetSystem reads (swapped in, not rebuilt)
+      --> train: asked on `train_request`, the trainer trains on its worker thread while the
+          diagram keeps running (graspdiagram/offload.py); the network it answers with on
+          `train_result` goes out on `model`, which the GraspNetSystem reads (swapped in, not rebuilt)
       --> return to the start pose (gripper open) --> ready
       -- Attempt() --> attempt k: the servo drives the station (its `attempt` input gets k);
          the AttemptMonitor judges it --> return --> ready ...
@@ -18,11 +19,13 @@ demonstration while busy) is refused with a message on `status`, never dropped s
 a network whose validation accuracy is below `min_accuracy` (it would chase noise).
 
 Inputs: ee_pose, color_image (the hover frame), servo_status, results (the
-monitor's), and the servo's servo_ee_pose_command, servo_ee_twist_command,
-servo_ee_command_mode, servo_gripper_command.
+monitor's), train_result (WorkResult of a TrainedNet), and the servo's servo_ee_pose_command,
+servo_ee_twist_command, servo_ee_command_mode, servo_gripper_command.
 Outputs: the station's ee_pose_command, ee_twist_command, ee_command_mode, gripper_command
 (from the script, the servo or the return move by phase); the servo's attempt and motion;
-status (SupervisorStatus). One log line (logger "graspdiagram.single_demo") per transition.
+train_request (WorkRequest of a Demonstration, or None); model (the TrainedNet in use, or
+None); status (SupervisorStatus). One log line (logger "graspdiagram.single_demo") per
+transition.
 """
 
 from __future__ import annotations
@@ -41,9 +44,9 @@ from pydrake.systems.sensors import ImageRgba8U
 from graspdiagram.control.servo import NO_MOTION, DemoMotion, ServoStatus
 from graspdiagram.control.waypoints import Waypoint, segment_end, waypoint_at
 from graspdiagram.inbox import Inbox
-from graspdiagram.perception.grasp_net_system import ModelSlot
+from graspdiagram.offload import WorkRequest, WorkResult, WorkStatus
 from graspdiagram.single_demo.pipeline import demo_motion, hover_pose_over
-from graspdiagram.single_demo.trainer import BackgroundTrainer
+from graspdiagram.single_demo.trainer import TrainedNet
 from graspdiagram.station import ports
 from graspdiagram.station.ports import EeCommandMode
 from graspdiagram.values import Demonstration
@@ -110,6 +113,8 @@ class SupervisorStatus:
     grasp: np.ndarray | None = None  # X_WGrasp
     X_WStart: RigidTransform | None = None
     training: dict | None = None  # the training record, once trained
+    train_request: WorkRequest | None = None  # the training asked for (TRAIN)
+    model: TrainedNet | None = None  # the network the GraspNetSystem runs
     motion: DemoMotion = NO_MOTION
     attempt: int = -1  # the number last handed to the servo
     reached_at: float | None = None  # when the arm came to the start pose (RETURN)
@@ -119,20 +124,24 @@ class SupervisorStatus:
     def busy(self) -> bool:
         return self.phase in (Phase.DEMONSTRATE, Phase.TRAIN, Phase.RETURN, Phase.ATTEMPT)
 
+    def __deepcopy__(self, memo):
+        return self  # replaced, never mutated (the hover frame and the net are shared, not copied)
+
 
 class SingleDemoSupervisor(LeafSystem):
-    def __init__(self, inbox: Inbox, trainer: BackgroundTrainer, slot: ModelSlot, arm: str, X_GC: RigidTransform,
+    def __init__(self, inbox: Inbox, arm: str, X_GC: RigidTransform,
                  open_width: float, grasp_force: float, config: SupervisorConfig = SupervisorConfig()):
         """X_GC: the wrist camera in the grasp frame (where the start pose puts the camera);
         open_width, grasp_force: the gripper command outside attempts."""
         super().__init__()
-        self.inbox, self.trainer, self.slot = inbox, trainer, slot
+        self.inbox = inbox
         self._arm, self._X_GC, self._config = arm, X_GC, config
         self._open = np.array([open_width, grasp_force])
         self._ee_pose = self.DeclareAbstractInputPort(ports.EE_POSE, AbstractValue.Make(RigidTransform()))
         self._image = self.DeclareAbstractInputPort(ports.COLOR_IMAGE, AbstractValue.Make(ImageRgba8U()))
         self._servo_status = self.DeclareAbstractInputPort("servo_status", AbstractValue.Make(ServoStatus()))
         self._results = self.DeclareAbstractInputPort("results", AbstractValue.Make(()))
+        self._trained = self.DeclareAbstractInputPort("train_result", AbstractValue.Make(WorkResult()))
         self._servo_pose = self.DeclareAbstractInputPort("servo_" + ports.EE_POSE_COMMAND,
                                                          AbstractValue.Make(RigidTransform()))
         self._servo_twist = self.DeclareVectorInputPort("servo_" + ports.EE_TWIST_COMMAND, 6)
@@ -161,6 +170,10 @@ class SingleDemoSupervisor(LeafSystem):
                                        lambda c, v: v.set_value(self.status(c).attempt), own)
         self.DeclareAbstractOutputPort("motion", lambda: AbstractValue.Make(NO_MOTION),
                                        lambda c, v: v.set_value(self.status(c).motion), own)
+        self.DeclareAbstractOutputPort("train_request", lambda: AbstractValue.Make(None),
+                                       lambda c, v: v.set_value(self.status(c).train_request), own)
+        self.DeclareAbstractOutputPort("model", lambda: AbstractValue.Make(None),
+                                       lambda c, v: v.set_value(self.status(c).model), own)
         self.DeclareStateOutputPort("status", self._state)
 
     def status(self, context) -> SupervisorStatus:
@@ -181,7 +194,7 @@ class SingleDemoSupervisor(LeafSystem):
         elif s.phase == Phase.DEMONSTRATE:
             s = self._demonstrate(context, s, t)
         elif s.phase == Phase.TRAIN:
-            s = self._train(s, t)
+            s = self._train(context, s, t)
         elif s.phase == Phase.RETURN:
             s = self._return(context, s, t)
         elif s.phase == Phase.ATTEMPT:
@@ -255,29 +268,28 @@ class SingleDemoSupervisor(LeafSystem):
         camera_height = float(X_WHover.multiply(self._X_GC).translation()[2])
         look_at = RigidTransform(X_WHover.rotation(), [*self._config.start_xy, 0.0])
         X_WStart = hover_pose_over(look_at, self._X_GC, camera_height)
-        self.slot.set(None)
-        self.trainer.start(demo)
+        asked = s.train_request.sequence + 1 if s.train_request is not None else 0
         return self._go(s, Phase.TRAIN, t, f"training for '{demo.object_name}'", demonstration=demo,
-                        X_WStart=X_WStart, training=None, motion=NO_MOTION)
+                        X_WStart=X_WStart, training=None, motion=NO_MOTION, model=None,
+                        train_request=WorkRequest(asked, t, demo))
 
-    def _train(self, s: SupervisorStatus, t: float) -> SupervisorStatus:
-        try:
-            done = self.trainer.result()
-        except Exception as err:  # the training thread's error ends the phase, not the simulation
-            return self._go(s, Phase.WAIT_DEMO, t, f"training failed: {err}")
-        if done is None:
-            return s
-        net, info = done
+    def _train(self, context, s: SupervisorStatus, t: float) -> SupervisorStatus:
+        result: WorkResult = self._trained.Eval(context)
+        if result.sequence != s.train_request.sequence or result.status is WorkStatus.IDLE:
+            return s  # still training
+        if result.status is WorkStatus.FAILED:  # the training's error ends the phase, not the simulation
+            return self._go(s, Phase.WAIT_DEMO, t, f"training failed: {result.reason}")
+        trained: TrainedNet = result.value
+        net, info = trained.net, trained.info
         accuracy = info.get("val_accuracy") or 0.0
         if accuracy < self._config.min_accuracy:
             return self._go(s, Phase.WAIT_DEMO, t, (
                 f"the network for '{s.demonstration.object_name}' reached only {100 * accuracy:.0f}% validation "
                 f"accuracy (needs {100 * self._config.min_accuracy:.0f}%): demonstrate again with the object "
                 f"centred in the hover frame, or train longer"), training=info)
-        self.slot.set(net)
         motion = demo_motion(s.demonstration, net, float(self._open[0]))
         return self._go(s, Phase.RETURN, t, f"trained ({info['iterations']} iterations, validation "
-                        f"{100 * accuracy:.1f}%)", training=info, motion=motion, reached_at=None)
+                        f"{100 * accuracy:.1f}%)", training=info, motion=motion, reached_at=None, model=trained)
 
     def _return(self, context, s: SupervisorStatus, t: float) -> SupervisorStatus:
         cfg = self._config

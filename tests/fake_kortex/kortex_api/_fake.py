@@ -144,14 +144,15 @@ class FakeGen3:
         if self._drop_after is not None and self.refreshes > self._drop_after:
             self.drop_sessions()
             raise KServerException(Errors_pb2.ERROR_DEVICE, Errors_pb2.INVALID_SESSION, "session closed by the arm")
-        self.position_deg = [(q + v * STEP) % 360.0 for q, v in zip(self.position_deg, self.speed_deg)]
+        moves = zip(self.position_deg, self.speed_deg, strict=True)
+        self.position_deg = [(q + v * STEP) % 360.0 for q, v in moves]
         error = self.gripper_target - self.gripper_percent
         step = max(-GRIPPER_STEP, min(GRIPPER_STEP, error))
         self.gripper_percent += step
         self.gripper_velocity = abs(step) / STEP
         feedback = BaseCyclic_pb2.Feedback()
         feedback.frame_id = self.refreshes
-        for q, v, tau in zip(self.position_deg, self.speed_deg, self.torque):
+        for q, v, tau in zip(self.position_deg, self.speed_deg, self.torque, strict=True):
             actuator = feedback.actuators.add()
             actuator.position, actuator.velocity, actuator.torque = q, v, tau
         motor = feedback.interconnect.gripper_feedback.motor.add()
