@@ -8,7 +8,7 @@ import re
 import graspdiagram.bench
 from graspdiagram.paths import REPO_DIR
 
-NOT_BENCHES = {"common", "sets"}  # bench plumbing, no bench of its own
+NOT_BENCHES = {"common", "sets", "provenance"}  # bench plumbing, no bench of its own
 BENCH = re.compile(r"`bench ([\w-]+)`")
 
 

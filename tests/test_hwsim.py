@@ -124,7 +124,7 @@ def test_hwsim_alone_reports_its_real_time_factor():
     # slowed to 0.5x (hardware.time_scale): its own pace is kept, a little less is reported
     kept, lines = _paced(simulator, 0.25, lambda t: 0.1, rate=0.5)
     assert kept.realtime_factor == pytest.approx(0.5) and lines == []
-    behind, lines = _paced(simulator, 0.25, lambda t: 0.125, rate=0.5)
+    _, lines = _paced(simulator, 0.25, lambda t: 0.125, rate=0.5)
     assert len(lines) == 1 and "cannot keep real time at 0.50x: 0.40x" in lines[0], lines
 
 

@@ -2,10 +2,12 @@
 udpm URL), inside a network namespace the test makes (root and `unshare` needed, as on CI).
 
 Both processes run on the wall clock slowed to TIME_SCALE (the scenario's hardware.time_scale):
-paced at a quarter of real time, with every stamp, limit and expiry in rehearsal seconds, so
-the real limits (50 ms status, 0.1 s expiry) hold while hwsim, its render thread and the
-diagram share 2 loaded cores (at real time the status was seen 51-53 ms old at a load of 3,
-250 ms at a load of 6). Every bound below is in rehearsal seconds.
+paced at a tenth of real time, with every stamp, limit and expiry in rehearsal seconds, so the
+real limits (50 ms status, 0.1 s expiry) hold while hwsim, its render thread and the diagram
+share 2 loaded cores. Measured here beside one busy process (load 4-6): hwsim's status stream
+stopped for up to 200-400 ms of wall time now and then (at real time the status was seen 51-53
+ms old at a load of 3, 250 ms at a load of 6); at 0.25 that is 50-100 rehearsal ms, at 0.1
+20-40. Every bound below is in rehearsal seconds; the timeouts are wall seconds, never bounds.
 """
 
 import json
@@ -19,7 +21,12 @@ import pytest
 from tests.conftest import REPO
 
 NAMESPACE_SETUP = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo"
-TIME_SCALE = 0.25
+TIME_SCALE = 0.1
+
+
+def wall_timeout(rehearsal_s: float) -> int:
+    """A run's wall-clock timeout (never a bound): its start-up, then `rehearsal_s` slowed down."""
+    return int(180 + rehearsal_s / TIME_SCALE)
 
 
 def _namespace_reason() -> str | None:
@@ -45,7 +52,7 @@ def test_the_station_drives_hwsim_in_another_process(tmp_path, arm):
               f"peer=$!; {python} tests/hardware_client.py {scenario}; status=$?; kill $peer; wait $peer; exit $status")
     env = dict(os.environ, PYTHONPATH=str(REPO))
     run = subprocess.run(["unshare", "-n", "sh", "-c", script], cwd=REPO, env=env, capture_output=True, text=True,
-                         timeout=400)
+                         timeout=wall_timeout(10))
     assert run.returncode == 0, run.stderr[-2000:] + (tmp_path / "hwsim.log").read_text()[-2000:]
     result = json.loads(run.stdout.strip().splitlines()[-1])
     hwsim = json.loads((tmp_path / "hwsim.json").read_text())
@@ -61,13 +68,15 @@ def test_the_station_drives_hwsim_in_another_process(tmp_path, arm):
         assert result["latency_ms"]["n"] > 50 and result["latency_ms"]["median"] < 50, result
 
 
-def _bench_in_a_namespace(tmp_path, bench_args: str) -> dict:
-    """`graspdiagram bench ARGS --json P` inside a network namespace with loopback multicast; its JSON."""
-    out = tmp_path / "bench.json"
-    script = f"{NAMESPACE_SETUP} && {sys.executable} -m graspdiagram.cli bench {bench_args} --json {out}"
+def _bench_in_a_namespace(tmp_path, bench_args: str, hardware: str, timeout: int) -> dict:
+    """`graspdiagram bench ARGS --scenario S --json P` inside a network namespace with loopback
+    multicast, S's hardware section `hardware` (YAML); its JSON."""
+    out, scenario = tmp_path / "bench.json", tmp_path / "scenario.yaml"
+    scenario.write_text(f"hardware: {hardware}\n")
+    script = f"{NAMESPACE_SETUP} && {sys.executable} -m graspdiagram.cli bench {bench_args} --scenario {scenario} --json {out}"
     env = dict(os.environ, PYTHONPATH=str(REPO))
     run = subprocess.run(["unshare", "-n", "sh", "-c", script], cwd=REPO, env=env, capture_output=True, text=True,
-                         timeout=600)
+                         timeout=timeout)
     assert run.returncode == 0, run.stderr[-3000:]
     return json.loads(out.read_text())
 
@@ -76,13 +85,22 @@ def _bench_in_a_namespace(tmp_path, bench_args: str) -> dict:
 @pytest.mark.skipif(_namespace_reason() is not None, reason=str(_namespace_reason()))
 def test_a_single_demo_bench_runs_against_hwsim_in_another_process(tmp_path):
     # bench single-demo --hwsim-process: hwsim is started as a child process; the object is put
-    # down and judged over hwsim's world channel, the arm driven over LCM only
+    # down and judged over hwsim's world channel, the arm driven over LCM only. In real time with
+    # the limits relaxed to 1 s, an explicit choice the bench JSON records: the network trains in
+    # the diagram's process, whose runner paces the training at real time whatever the
+    # time_scale, and on 2 loaded cores the training starves the station past the real limits
+    # (a fault latched while training holds the arm through the attempt). So whether the grasp
+    # succeeds depends on how well hwsim kept real time here; that the two verdicts agree does not.
     result = _bench_in_a_namespace(tmp_path, "single-demo --arm panda --set dev --trials 1 --objects mug "
-                                             "--iterations 100 --hwsim-process")
+                                             "--iterations 100 --hwsim-process", "{rehearsal_age_floor: 1.0}", 900)
     assert result["station"] == "hardware station against hwsim in another process over LCM"
+    (hwsim,) = result["hwsim"]
+    assert hwsim["time_scale"] == 1.0 and hwsim["limits"]["rehearsal_age_floor"] == 1.0, hwsim  # recorded
+    assert hwsim["limits"]["status_age_limit"] == hwsim["limits"]["camera_age_limit"] == 1.0, hwsim
     (row,) = result["rows"]
     assert row["lift_height"] is not None  # judged on the world's true poses, from the other process
-    assert row["phase"] in ("done", "failed") and row["sim_seconds"] > 0
+    # the robot's own verdict (its gripper, over LCM) and the judge's (hwsim's truth) agree
+    assert row["success"] == row["robot_verdict"].startswith("held"), row
 
 
 @pytest.mark.slow
@@ -92,7 +110,11 @@ def test_an_imitation_pick_runs_against_hwsim_in_another_process(tmp_path):
     # hand), then picked by the imitation diagram on the hardware station: its frames, status
     # and commands over LCM only; the layout put down and the pick judged over the world channel
     result = _bench_in_a_namespace(tmp_path, "imitation --arm gen3 --set dev --seed 20 --objects 1 --unlearned 1 "
-                                             "--clutter 2 --trials 1 --voice text --hwsim-process")
+                                             "--clutter 2 --trials 1 --voice text --hwsim-process",
+                                   f"{{time_scale: {TIME_SCALE}}}", wall_timeout(60) + 300)
+    hwsim = result["hwsim"]  # hwsim paced at TIME_SCALE by the real limits, as the bench JSON records
+    assert hwsim["time_scale"] == TIME_SCALE and hwsim["limits"]["status_age_limit"] == 0.05, hwsim
+    assert hwsim["limits"]["rehearsal_age_floor"] == 0.0, hwsim
     assert result["station"].startswith("hardware station against hwsim in another process")
     learn, pick = result["rows"]
     assert learn["intent"] == "learn" and learn["success"], learn
@@ -139,7 +161,7 @@ def test_the_imitation_console_picks_a_stored_object_from_hwsim_in_another_proce
               f"kill $peer; wait $peer; exit $status")
     env = dict(os.environ, PYTHONPATH=str(REPO))
     run = subprocess.run(["unshare", "-n", "sh", "-c", script], cwd=REPO, env=env, capture_output=True, text=True,
-                         timeout=240)
+                         timeout=wall_timeout(60))
     assert run.returncode == 0, run.stderr[-3000:] + (tmp_path / "hwsim.log").read_text()[-2000:]
     result = json.loads(out.read_text())
     assert result["station"] == "hardware"

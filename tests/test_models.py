@@ -36,6 +36,14 @@ def test_committed_models_match_their_generator(generator, tmp_path):
         assert filecmp.cmp(path, committed, shallow=False), f"{committed} is stale: run {generator}"
 
 
+def test_committed_trait_probes_match_their_generator(tmp_path):
+    module = _load(MODELS / "objects/generate_objects.py")
+    for path in module.write_all(tmp_path, module.trait_specs):
+        committed = MODELS / "trait_objects" / path.relative_to(tmp_path)
+        assert committed.is_file() and filecmp.cmp(path, committed, shallow=False), \
+            f"{committed} is stale: run models/objects/generate_objects.py --traits"
+
+
 @pytest.mark.parametrize("arm", sorted(ARMS))
 def test_arms_have_seven_limited_joints_and_real_masses(arm):
     spec = ARMS[arm]

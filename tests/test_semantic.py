@@ -128,7 +128,7 @@ def test_unsure_names_are_asked_about_before_acting(encoder, embeddings):
     assert (other.intent, other.match, other.ok) == ("pick", "hammer", True)
     again = interpret_answer(asked, Transcript("What?"), NAMES, embeddings, encoder=encoder)
     assert again.intent == "confirm" and again.confirms == "learn" and not again.ok
-    assert again.message == "please answer yes or no: did you say 'matronome'? (yes / no)"
+    assert again.message == "please answer yes or no, or say the name: did you say 'matronome'? (yes / no)"
     assert interpret_answer(again, Transcript("Hmm."), NAMES, embeddings, encoder=encoder).message == again.message
     assert interpret_answer(again, Transcript("Yes."), NAMES, embeddings, encoder=encoder).object == "matronome"
     # Not rescored: no confidence to go by, nothing is asked.

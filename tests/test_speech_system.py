@@ -93,6 +93,14 @@ def test_no_direct_feedthrough():
     assert not interpreter.HasAnyDirectFeedthrough()
 
 
+def _learned(name: str) -> LearnedObject:
+    from graspdiagram.language.semantic import default_encoder
+
+    encoder = default_encoder()
+    return LearnedObject(name=name, name_embedding=encoder.encode_one(name), image_rgb=np.zeros((4, 4, 3), np.uint8),
+                         mask=np.ones((4, 4), bool), principal_axis=0.0, embedding_model=encoder.model_id)
+
+
 @pytest.fixture
 def store(tmp_path):
     from graspdiagram.language.semantic import default_encoder
@@ -188,8 +196,8 @@ def test_real_whisper_in_the_diagram(store):
 
 
 def test_an_ambiguous_rescored_transcript_is_asked_about_and_the_answer_decides(store):
-    """Two stored names the recognizer cannot tell apart: the robot asks about the likelier
-    one and the next transcript answers; nothing moves before a yes."""
+    """Two stored names the recognizer cannot tell apart: the robot asks which, and the next
+    transcript answers with the name alone; nothing moves before the answer."""
     system = CommandInterpreter(store.name_embeddings, confirm=ConfirmConfig(ambiguous=True))
     context = system.CreateDefaultContext()
     port = system.GetInputPort("transcript")
@@ -200,19 +208,49 @@ def test_an_ambiguous_rescored_transcript_is_asked_about_and_the_answer_decides(
         return system.GetOutputPort("command").Eval(context)
 
     got = say(1, "Pick up the spoon.", rescored=True, ambiguous=("spoon", "toy"))
-    assert (got.intent, got.confirms, got.match, got.ok) == ("confirm", "pick", "spoon", False)
-    assert got.message == "did you mean the spoon? (yes / no)"
-    got = say(2, "Yes, please.")
-    assert (got.intent, got.match, got.ok, got.sequence) == ("pick", "spoon", True, 2)
+    assert (got.intent, got.confirms, got.match, got.ok, got.options) == ("confirm", "pick", None, False,
+                                                                         ("spoon", "toy"))
+    assert got.message == "which one: the spoon or the toy?" and got.turn == 1
+    got = say(2, "Yes, please.")  # a yes does not say which
+    assert got.intent == "confirm" and got.message.startswith("please say the name") and got.turn == 2
+    got = say(3, "The spoon.")
+    assert (got.intent, got.match, got.ok, got.sequence) == ("pick", "spoon", True, 3)
     # "no" drops it; an unclear answer asks again; a new command replaces the question
-    say(3, "Pick up the spoon.", rescored=True, ambiguous=("spoon", "toy"))
-    got = say(4, "No, that's wrong.")
+    say(4, "Pick up the spoon.", rescored=True, ambiguous=("spoon", "toy"))
+    got = say(5, "No, that's wrong.")
     assert (got.intent, got.ok, got.match) == ("unknown", False, None) and "nothing done" in got.message
-    say(5, "Pick up the spoon.", rescored=True, ambiguous=("spoon", "toy"))
-    got = say(6, "Hmm.")
-    assert got.intent == "confirm" and got.message.startswith("please answer yes or no")
-    got = say(7, "Grab the screwdriver.")
+    say(6, "Pick up the spoon.", rescored=True, ambiguous=("spoon", "toy"))
+    got = say(7, "Hmm.")
+    assert got.intent == "confirm" and got.message.startswith("please say the name")
+    got = say(8, "Grab the screwdriver.")
     assert (got.intent, got.match, got.ok) == ("pick", "screwdriver", True)
+
+
+def test_a_learned_names_pronunciation_is_recorded_and_found_by_sound(store):
+    """A learn keeps its name as heard with a pronunciation key: once the store has the name,
+    the interpreter records the key there, and a later request spelt otherwise finds it."""
+    from graspdiagram.language.pronounce import key_variants, phonemes
+
+    system = CommandInterpreter(store.name_embeddings, confirm=ConfirmConfig())
+    context = system.CreateDefaultContext()
+    port = system.GetInputPort("transcript")
+
+    def say(sequence, text, **fields):
+        port.FixValue(context, AbstractValue.Make(Transcript(text, sequence=sequence, **fields)))
+        _update(system, context)
+        return system.GetOutputPort("command").Eval(context)
+
+    got = say(1, "Robot, learn the metro gnome.", rescored=True, object_kind="heard", margin=4.0,
+              intent="learn", object="metro gnome", readings=("metronome",))
+    assert (got.intent, got.object, got.message) == ("confirm", "metro gnome", "did you say 'metro gnome'? (yes / no)")
+    got = say(2, "Yes.")
+    assert (got.intent, got.object, got.ok, got.readings) == ("learn", "metro gnome", True, ("metronome",))
+    store.add_object(_learned("metro gnome"))  # what the registrar stores for the learn
+    _update(system, context)
+    key = store.pronunciations()["metro gnome"]
+    assert key_variants(key) == [phonemes("metro gnome"), phonemes("metronome")]
+    got = say(3, "Bring me the metronome.", rescored=True)
+    assert (got.intent, got.match, got.ok) == ("pick", "metro gnome", True) and got.sound >= 0.75
 
 
 def test_an_ambiguous_rescored_transcript_moves_nothing_without_confirmation(store):

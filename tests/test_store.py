@@ -643,3 +643,62 @@ def test_import_of_bad_files(tmp_path):
         with pytest.raises(StoreError, match="incomplete or damaged"):
             store.import_from(broken)
         assert store.object_names() == []
+
+
+# ---- pronunciation keys (schema v3) -----------------------------------------------------------
+
+
+def _write_v2_store(path: Path, names: list[str]) -> None:
+    """A store as the v2 schema wrote it (no pronunciation column)."""
+    from graspdiagram.store import codecs
+
+    conn = sqlite3.connect(path, isolation_level=None)
+    conn.execute("BEGIN")
+    schema._executescript_in_transaction(conn, schema._OBJECTS_V2 + schema._OTHER_TABLES_V2)
+    conn.execute(f"PRAGMA application_id = {schema.APPLICATION_ID}")
+    conn.execute("PRAGMA user_version = 2")
+    for i, name in enumerate(names):
+        obj = make_object(name, i)
+        conn.execute(
+            "INSERT INTO objects (name, name_embedding, embedding_model, image_png, mask_png, principal_axis, "
+            "method, learned_at, extra) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (name, codecs.encode_array(obj.name_embedding), obj.embedding_model, codecs.encode_rgb_png(obj.image_rgb),
+             codecs.encode_mask_png(obj.mask), obj.principal_axis, obj.method, obj.learned_at,
+             codecs.encode_json({"n": i})))
+    conn.execute("COMMIT")
+    conn.close()
+
+
+def test_migration_from_v2_keeps_rows_and_adds_empty_keys(store_path):
+    _write_v2_store(store_path, ["metronome", "red marker"])
+    with ObjectStore(store_path) as store:
+        assert store._conn.execute("PRAGMA user_version").fetchone()[0] == schema.SCHEMA_VERSION == 3
+        assert store.pronunciations() == {"metronome": "", "red marker": ""}
+        assert store.get_object("metronome").extra == {"n": 0}  # no key: nothing added to extra
+        store.set_pronunciation("Metronome", "espeak:m'Etr@n,oUm")
+        assert store.get_object("metronome").extra == {"n": 0, "pronunciation": "espeak:m'Etr@n,oUm"}
+        names, E = store.name_embeddings()
+        assert names == ["metronome", "red marker"] and E.shape == (2, 384)
+
+
+def test_pronunciation_round_trips_and_export_carries_it(tmp_path):
+    obj = make_object("metro gnome", 3)
+    obj.extra["pronunciation"] = "espeak:m'EtroU n'oUm|m'Etr@n,oUm"
+    with ObjectStore(tmp_path / "a.db") as store:
+        store.add_object(obj)
+        store.add_object(make_object("mug", 4))
+        assert store.pronunciations() == {"metro gnome": "espeak:m'EtroU n'oUm|m'Etr@n,oUm", "mug": ""}
+        got = store.get_object("metro gnome")
+        assert got.extra["pronunciation"] == obj.extra["pronunciation"] and got.extra["n"] == 3
+        raw = store._conn.execute("SELECT extra FROM objects WHERE name = 'metro gnome'").fetchone()[0]
+        assert b"pronunciation" not in (raw if isinstance(raw, bytes) else raw.encode())  # its own column
+        store.export(tmp_path / "a.zip")
+        store.rename_object("metro gnome", "METRO GNOME")  # the same name: the key stays
+        assert store.pronunciations()["METRO GNOME"].startswith("espeak:")
+        store.rename_object("METRO GNOME", "metronome")  # another name: its key no longer says it
+        assert store.pronunciations()["metronome"] == ""
+        with pytest.raises(StoreError, match="has no object"):
+            store.set_pronunciation("kazoo", "espeak:x")
+    with ObjectStore(tmp_path / "b.db") as other:
+        other.import_from(tmp_path / "a.zip")
+        assert other.pronunciations()["metro gnome"] == obj.extra["pronunciation"]

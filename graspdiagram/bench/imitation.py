@@ -169,6 +169,7 @@ class Progress:
         self.terminal = enabled and sys.stderr.isatty()
         self.bar = tqdm(total=learns + picks, desc=desc, disable=not self.terminal, unit="request")
         self.lines = enabled and not self.terminal
+        self.desc, self.total, self.n = desc, learns + picks, 0
         self.learns = learns
         self.counts = {"learn": [0, 0], "pick": [0, 0]}  # ok, done
         self.harness = 0
@@ -181,11 +182,12 @@ class Progress:
         ok, n = self.counts[phase]
         note = f"{phase}s {ok}/{n} ok" + (f", {self.harness} harness errors" if self.harness else "")
         self.bar.set_postfix_str(note, refresh=False)
-        self.bar.update()
+        self.skip()
         if self.lines:
-            print(f"{self.bar.desc}: {self.bar.n}/{self.bar.total} requests, {note}", file=sys.stderr, flush=True)
+            print(f"{self.desc}: {self.n}/{self.total} requests, {note}", file=sys.stderr, flush=True)
 
     def skip(self) -> None:
+        self.n += 1
         self.bar.update()
 
     def close(self) -> None:

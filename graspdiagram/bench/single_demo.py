@@ -37,6 +37,7 @@ from graspdiagram.single_demo.pipeline import SingleDemoConfig
 from graspdiagram.harness.rehearsal import build_process_rehearsal, build_rehearsal
 from graspdiagram.harness.single_demo_runner import SingleDemoRunner, record_demonstration
 from graspdiagram.single_demo.trainer import Trainer
+from graspdiagram.station.objects import object_info
 from graspdiagram.values import Demonstration
 
 GRASP_SETS = grasp_sets("single-demo")
@@ -56,7 +57,8 @@ def frame_forward_ms(net, frame: np.ndarray, repeats: int = 50) -> float:
 def demonstrate(shared: tuple[Scenario, SingleDemoConfig], name: str) -> Demonstration:
     """A job: the scripted demonstration of `name` at the demonstration pose (recorded only)."""
     base, config = shared
-    return record_demonstration(dataclasses.replace(base, objects=[ObjectPlacement(name, pose=DEMO_POSE)]), name, config)
+    return record_demonstration(dataclasses.replace(base, objects=[ObjectPlacement(name, pose=DEMO_POSE)]),
+                                object_info(name).name, config)
 
 
 def object_trials(shared: tuple[Scenario, SingleDemoConfig, list[Demonstration], bool], k: int, name: str,
@@ -70,16 +72,20 @@ def object_trials(shared: tuple[Scenario, SingleDemoConfig, list[Demonstration],
     trainer = Trainer(config, earlier=demos[:k], seed=seed)
     if station is BenchStation.HWSIM_PROCESS:
         with hwsim_process(rehearsal_scenario(scenario)) as child:
-            rehearsal = build_process_rehearsal(scenario, name, trainer, config)
+            rehearsal = build_process_rehearsal(scenario, object_info(name).name, trainer, config)
             done = _run_object(rehearsal.runner(scenario), name, config, trials)
         return {**done, "hwsim": child.report}  # how well hwsim kept real time beside the diagram
     if station is BenchStation.REHEARSAL:
-        return _run_object(build_rehearsal(scenario, name, trainer, config).runner(scenario), name, config, trials)
+        return _run_object(build_rehearsal(scenario, object_info(name).name, trainer, config).runner(scenario), name,
+                           config, trials)
     runner = SingleDemoRunner(build_single_demo_diagram(scenario, trainer, config), scenario)
     return _run_object(runner, name, config, trials)
 
 
-def _run_object(runner: SingleDemoRunner, name: str, config: SingleDemoConfig, trials: list) -> dict:
+def _run_object(runner: SingleDemoRunner, model: str, config: SingleDemoConfig, trials: list) -> dict:
+    """The object's demonstration, training and trials (`model`: a shipped object's name or a
+    model file; its card's name is the instance's)."""
+    name = object_info(model).name
     runner.demonstrate(name, camera_height=config.hover_camera_height, grasp_force=config.grasp_force)
     info = runner.wait_trained()
     info["frame_ms"] = frame_forward_ms(runner.status.model.net, runner.status.demonstration.hover_rgb)

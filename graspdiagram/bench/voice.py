@@ -1,14 +1,28 @@
 """Voice benchmark: spoken commands synthesised with espeak-ng, recognised and interpreted.
 
 Across voices x speeds x noise, a command is right when both its intent and its object are
-right: a pick must match the stored name it was said with, a learn must carry the spoken
-name (compared without case, spaces and hyphens). Every other answer is either *refused*
-(nothing happens: unknown intent, unknown or uncertain object, a confirmation the speaker
-denies) or a *wrong action* (the robot would pick another object or learn the object under a
-wrong name); both rates are reported, and each split by whether the spoken name is in the
-code's object vocabulary ("in-list") or not ("out-of-list", the common case for a learn).
+right: a pick must match the stored name it was said with; a learn must store a name that
+sounds like the spoken one, as the speaker judges it (simulated.voice.accepts: the same name,
+or phonemes alike by pronounce.sound_similarity >= PERSON_ACCEPTS; `right_spelt` also counts
+learns stored exactly under the spoken name). Where the robot asks ("did you say X?", "which
+one?"), the speaker answers as a person would (simulated.voice.answer_words): "yes" when the
+robot's reading sounds like the name or names the object meant, else the name again, alone,
+slowly (ANSWER_SLOWER of the speed, same voice and noise); the turns are counted. Every other
+outcome is either *refused* (nothing happens: unknown intent, unknown or uncertain object, a
+question that ends without an answer the robot understands) or a *wrong action* (the robot
+would pick another object or learn the object under a name that does not sound like it); both
+rates are reported, and each split by whether the spoken name is in the code's object
+vocabulary ("in-list") or not ("out-of-list", the common case for a learn).
+
+Round trip: every learn the robot carried out is then requested in another voice (the set's
+next one), another speed and a pick phrasing drawn from the set, among all the stored names
+(the set's store plus every name learned, each with the pronunciation key of its readings); it
+is right when the request resolves to the object learned (`round_trip`, split in-list /
+out-of-list by the spoken name).
+
 Latency is measured from the end of the audio (the whole clip in memory) to the interpreted
-command: recognition + rescoring + parse + match.
+command or question: recognition + rescoring + parse + match (`latency_s`); each answer's
+own latency is reported apart.
 
 The sets (SETS, docs/evaluation.md): "dev" (development: every choice of the recognizer is
 made on it), "dev-seen" (development: the old reported set, whose names and phrasings the
@@ -35,7 +49,9 @@ from graspdiagram.language.interpret import CONFIRM, ConfirmConfig, interpret_an
 from graspdiagram.language.espeak import synthesize
 from graspdiagram.language.names import same_name
 from graspdiagram.language.object_vocabulary import is_listed
+from graspdiagram.language.pronounce import make_key
 from graspdiagram.language.semantic import default_encoder
+from graspdiagram.simulated.voice import ANSWER_SLOWER, accepts, answer_words
 
 # ---- the sets ---------------------------------------------------------------------------------
 
@@ -160,6 +176,13 @@ class VoiceBenchConfig:
     learn_templates: tuple[str, ...] = DEV_LEARN_TEMPLATES
     rescore: bool = True  # False: the free beam search alone (for comparison)
     confirm: bool = True  # the robot may ask "did you say X?" (interpret.ConfirmConfig); False: never
+    names_in_prompt: bool = False  # WhisperConfig.names_in_prompt
+    vad: bool = False  # WhisperConfig.vad
+    beam_size: int = 5
+    listed_similarity: str = "sound"  # RescoreConfig.listed_similarity
+    round_trip: bool = True  # request every learned object again in another voice and phrasing
+    sample: int | None = None  # a seeded sample of this many of the set's commands (A/B on a subset)
+    sample_seed: int = 7
     extra: dict = field(default_factory=dict)
 
 
@@ -195,10 +218,13 @@ def bench_set(config: VoiceBenchConfig) -> BenchSet:
     if changed:
         return BenchSet(named.bench, f"{named.name}+changed", "external",
                         f"the {named.name} set with other {', '.join(changed)}")
+    what = named.what
     if config.commands_per_condition != reference.commands_per_condition:
-        return replace(named, what=f"{named.what}; {config.commands_per_condition} commands per condition "
-                                   f"instead of {reference.commands_per_condition}")
-    return named
+        what += (f"; {config.commands_per_condition} commands per condition instead of "
+                 f"{reference.commands_per_condition}")
+    if config.sample is not None:
+        what += f"; a seeded sample (seed {config.sample_seed}) of {config.sample} of its commands"
+    return replace(named, what=what) if what != named.what else named
 
 
 # ---- synthesis --------------------------------------------------------------------------------
@@ -226,7 +252,16 @@ def _with_article(template: str, name: str) -> str:
 
 
 def make_commands(config: VoiceBenchConfig) -> list[SpokenCommand]:
-    """The benchmark's commands: per condition, a seeded draw of templates and objects."""
+    """The benchmark's commands: per condition, a seeded draw of templates and objects (and,
+    with `sample`, a seeded sample of them, in the set's order)."""
+    commands = _all_commands(config)
+    if config.sample is not None and config.sample < len(commands):
+        keep = np.random.default_rng(config.sample_seed).choice(len(commands), config.sample, replace=False)
+        commands = [commands[i] for i in sorted(keep)]
+    return commands
+
+
+def _all_commands(config: VoiceBenchConfig) -> list[SpokenCommand]:
     rng = np.random.default_rng(config.seed)
     commands = []
     for voice, wpm, snr in itertools.product(config.voices, config.speeds_wpm, config.snr_db):
@@ -245,12 +280,13 @@ def make_commands(config: VoiceBenchConfig) -> list[SpokenCommand]:
 
 
 def command_is_right(command: SpokenCommand, result) -> bool:
-    """Intent right, and the object: the stored name for a pick, the spoken name for a learn."""
-    if result.intent != command.intent:
+    """Intent right, and the object: the stored name for a pick; for a learn, a name that the
+    speaker takes for the one they said (it sounds like it: simulated.voice.accepts)."""
+    if result.intent != command.intent or not result.ok:
         return False
     if command.intent == "pick":
-        return result.ok and result.match == command.object
-    return same_name(result.object, command.object)
+        return result.match == command.object
+    return accepts(result.object, command.object)
 
 
 # ---- the benchmark ----------------------------------------------------------------------------
@@ -265,7 +301,68 @@ def outcome(command: SpokenCommand, result) -> str:
 
 def make_recognizer(config: VoiceBenchConfig):
     return rescore.make_recognizer(config.model_dir, config.window_s, config.first_window_s,
-                                   config.encoder, config.denoise, config.rescore)  # run_voice_bench loads it before the clock starts
+                                   config.encoder, config.denoise, config.rescore,
+                                   names_in_prompt=config.names_in_prompt, vad=config.vad,
+                                   beam_size=config.beam_size,
+                                   listed_similarity=config.listed_similarity)  # run_voice_bench loads it before the clock starts
+
+
+MAX_TURNS = 6  # a bound on the bench's loop only: the interpreter drops a command after ConfirmConfig.max_turns
+
+
+class _Robot:
+    """The recognizer and the interpreter over one store (names, embeddings, pronunciation keys)."""
+
+    def __init__(self, recognizer, encoder, config: VoiceBenchConfig, names, keys=None):
+        self.recognizer, self.encoder, self.config = recognizer, encoder, config
+        self.names = list(names)
+        self.embeddings = encoder.encode(self.names)  # what registration stores
+        self.keys = [(keys or {}).get(n, "") for n in self.names]
+        self.confirm = ConfirmConfig() if config.confirm else None
+
+    def hear(self, clip):
+        start = time.perf_counter()
+        transcript = self.recognizer.transcribe(clip, hotwords=self.names)
+        result = interpret_transcript(transcript, self.names, self.embeddings, threshold=self.config.threshold,
+                                      encoder=self.encoder, confirm=self.confirm, keys=self.keys)
+        return transcript, result, time.perf_counter() - start
+
+    def answer(self, question, clip):
+        start = time.perf_counter()
+        heard = self.recognizer.transcribe(clip, hotwords=self.names)
+        result = interpret_answer(question, heard, self.names, self.embeddings, threshold=self.config.threshold,
+                                  encoder=self.encoder, confirm=self.confirm, keys=self.keys)
+        return heard, result, time.perf_counter() - start
+
+
+def _speak(text: str, voice: str, wpm: int, snr: float | None, rng: np.random.Generator) -> AudioClip:
+    clip = synthesize(text, voice, wpm)
+    return add_noise(clip, snr, rng) if snr is not None else clip
+
+
+def _converse(robot: _Robot, command: SpokenCommand, meant: str | None, rng: np.random.Generator) -> dict:
+    """One request and the conversation after it: the robot's questions, the speaker's answers."""
+    clip = _speak(command.text, command.voice, command.wpm, command.snr_db, rng)
+    transcript, result, latency = robot.hear(clip)
+    first = result
+    turns, dialogue, answer_latency = 0, [], []
+    while result.intent == CONFIRM and turns < MAX_TURNS:
+        turns += 1
+        said = answer_words(result, command.object, meant)
+        slow = max(80, int(round(command.wpm * ANSWER_SLOWER)))
+        heard, answer, seconds = robot.answer(result, _speak(said, command.voice, slow, command.snr_db, rng))
+        dialogue.append(dict(question=result.message, answer=said, answer_heard=heard.heard or heard.text,
+                             answer_understood=parse_answer(heard.heard or heard.text) == parse_answer(said)
+                             if said in ("yes", "no") else None, latency_s=seconds))
+        answer_latency.append(seconds)
+        result = answer
+    return dict(transcript=transcript.heard or transcript.text, understood=transcript.text,
+                alternatives=list(transcript.alternatives), ambiguous=list(transcript.ambiguous),
+                readings=list(transcript.readings), first_intent=first.intent, first_message=first.message,
+                confirm=first.intent == CONFIRM, turns=turns, dialogue=dialogue, got_intent=result.intent,
+                got_object=result.object, got_match=result.match, got_ok=result.ok, similarity=result.similarity,
+                sound=result.sound, message=result.message, latency_s=latency, answer_latency_s=answer_latency,
+                clip_s=clip.seconds, window_s=transcript.window_s, result=result)
 
 
 def run_voice_bench(config: VoiceBenchConfig = VoiceBenchConfig(), progress: bool = True,
@@ -273,60 +370,56 @@ def run_voice_bench(config: VoiceBenchConfig = VoiceBenchConfig(), progress: boo
     recognizer = recognizer or make_recognizer(config)
     encoder = default_encoder()
     names = list(config.known_objects)
-    embeddings = encoder.encode(names)  # what registration stores
     if hasattr(recognizer, "load"):
         recognizer.load()
+    robot = _Robot(recognizer, encoder, config, names)
 
     commands = make_commands(config)
     rng = np.random.default_rng(config.seed + 1)
-    answers = np.random.default_rng(config.seed + 2)  # the speaker's yes / no, apart from the commands' noise
-    confirm = ConfirmConfig() if config.confirm else None
     # Warm-up (first-call allocations), not counted.
-    warm = synthesize("robot, pick up the box", config.voices[0], 175)
-    interpret_transcript(recognizer.transcribe(warm, names), names, embeddings, encoder=encoder)
+    robot.hear(synthesize("robot, pick up the box", config.voices[0], 175))
 
     rows = []
     for command in tqdm(commands, desc=f"voice bench ({config.set})", disable=not progress, unit="clip"):
-        clip = synthesize(command.text, command.voice, command.wpm)
-        if command.snr_db is not None:
-            clip = add_noise(clip, command.snr_db, rng)
-        start = time.perf_counter()  # the clip has ended and is in memory
-        transcript = recognizer.transcribe(clip, hotwords=names)
-        result = interpret_transcript(transcript, names, embeddings, threshold=config.threshold, encoder=encoder,
-                                      confirm=confirm)
-        latency = time.perf_counter() - start
-        understood = result.text
-        asked = dict(confirm=result.intent == CONFIRM, question=result.message if result.intent == CONFIRM else "")
-        if result.intent == CONFIRM:  # the speaker answers truthfully, in the same voice and noise
-            meant = command_is_right(command, replace_intent(result))
-            options = YES_ANSWERS if meant else NO_ANSWERS
-            said = options[answers.integers(len(options))]
-            answer = synthesize(said, command.voice, command.wpm)
-            if command.snr_db is not None:
-                answer = add_noise(answer, command.snr_db, answers)
-            start = time.perf_counter()
-            heard = recognizer.transcribe(answer, hotwords=())
-            result = interpret_answer(result, heard, names, embeddings, threshold=config.threshold,
-                                      encoder=encoder, confirm=confirm)
-            asked.update(answer=said, answer_heard=heard.text, answer_latency_s=time.perf_counter() - start,
-                         answer_understood=parse_answer(heard.text) == parse_answer(said))
-        rows.append(dict(**asked, **asdict(command), transcript=transcript.heard or transcript.text,
-                         understood=understood, alternatives=list(transcript.alternatives),
-                         ambiguous=list(transcript.ambiguous), got_intent=result.intent,
-                         got_object=result.object, got_match=result.match, similarity=result.similarity,
-                         message=result.message, right=command_is_right(command, result),
-                         outcome=outcome(command, result), latency_s=latency, clip_s=clip.seconds,
-                         window_s=transcript.window_s, in_list=is_listed(command.object)))
-    return summarize(config, rows, getattr(recognizer, "name", type(recognizer).__name__))
+        said = _converse(robot, command, command.object if command.intent == "pick" else None, rng)
+        result = said.pop("result")
+        rows.append(dict(**asdict(command), **said, right=command_is_right(command, result),
+                         right_spelt=command.intent == "learn" and result.ok and result.intent == "learn"
+                         and same_name(result.object, command.object),
+                         outcome=outcome(command, result), in_list=is_listed(command.object),
+                         key=make_key(result.object, result.readings) if result.ok and result.intent == "learn" else ""))
+    trips = _round_trips(config, recognizer, encoder, rows, progress) if config.round_trip else []
+    return summarize(config, rows, getattr(recognizer, "name", type(recognizer).__name__), trips)
 
 
-YES_ANSWERS = ("yes", "yes, that's right", "yeah")
-NO_ANSWERS = ("no", "no, that's wrong", "nope")
-
-
-def replace_intent(question):
-    """A "confirm" interpretation as the command a "yes" would carry out."""
-    return replace(question, intent=question.confirms, ok=True)
+def _round_trips(config: VoiceBenchConfig, recognizer, encoder, rows: list[dict], progress: bool) -> list[dict]:
+    """Each learn carried out, requested again in another voice, speed and phrasing among all stored names."""
+    learned = [r for r in rows if r["intent"] == "learn" and r["got_ok"] and r["got_intent"] == "learn"]
+    if not learned:
+        return []
+    stored: dict[str, str] = {}  # stored name -> key (a later learn of the same name replaces it)
+    spoken_of: dict[str, set[str]] = {}  # stored name -> the spoken names learned under it
+    for r in learned:
+        name = " ".join(r["got_object"].split())
+        stored[name] = r["key"]
+        spoken_of.setdefault(name, set()).add(r["object"])
+    names = list(dict.fromkeys(list(config.known_objects) + [n for n in stored if n not in config.known_objects]))
+    robot = _Robot(recognizer, encoder, config, names, stored)
+    rng = np.random.default_rng(config.seed + 3)
+    trips = []
+    for r in tqdm(learned, desc=f"round trips ({config.set})", disable=not progress, unit="clip"):
+        voice = config.voices[(config.voices.index(r["voice"]) + 1) % len(config.voices)]
+        wpm = config.speeds_wpm[(config.speeds_wpm.index(r["wpm"]) + 1) % len(config.speeds_wpm)]
+        template = config.pick_templates[rng.integers(len(config.pick_templates))]
+        target = " ".join(r["got_object"].split())
+        command = SpokenCommand(_with_article(template, r["object"]), "pick", r["object"], voice, wpm, r["snr_db"])
+        said = _converse(robot, command, target, rng)
+        result = said.pop("result")
+        resolved = result.ok and result.intent == "pick" and r["object"] in spoken_of.get(result.match or "", set())
+        trips.append(dict(**asdict(command), learned_as=target, learned_voice=r["voice"], learned_text=r["text"],
+                          **said, right=bool(resolved), outcome="right" if resolved else
+                          ("wrong" if result.ok else "refused"), in_list=r["in_list"]))
+    return trips
 
 
 def _rates(rows: list[dict]) -> dict:
@@ -343,14 +436,23 @@ def _by_list(rows: list[dict]) -> dict:
     return {split: _rates([r for r in rows if r["in_list"] == (split == "in-list")]) for split in LIST_SPLIT}
 
 
-def summarize(config: VoiceBenchConfig, rows: list[dict], recognizer_name: str) -> dict:
+def _turns(rows: list[dict]) -> dict:
+    n = len(rows)
+    turns = [r["turns"] for r in rows]
+    return dict(mean=round(float(np.mean(turns)), 3) if n else None, max=int(max(turns)) if n else None,
+                asked=sum(t > 0 for t in turns), histogram={str(k): turns.count(k) for k in sorted(set(turns))})
+
+
+def summarize(config: VoiceBenchConfig, rows: list[dict], recognizer_name: str, trips: list[dict] = ()) -> dict:
     table = []
     for voice, wpm, snr in itertools.product(config.voices, config.speeds_wpm, config.snr_db):
         cell = [r for r in rows if (r["voice"], r["wpm"], r["snr_db"]) == (voice, wpm, snr)]
         table.append(dict(voice=voice, wpm=wpm, noise=_noise(snr), **_rates(cell),
                           intent_accuracy=_ratio(sum(r["got_intent"] == r["intent"] for r in cell), len(cell))))
     latencies = np.array([r["latency_s"] for r in rows])
-    answer_latencies = [r["answer_latency_s"] for r in rows if r["confirm"]]
+    answer_latencies = [x for r in rows for x in r["answer_latency_s"]]
+    trips = list(trips)
+    learns = [r for r in rows if r["intent"] == "learn"]
     two_s = np.array([r["latency_s"] for r in rows if 1.5 <= r["clip_s"] <= 2.5])
     return {
         "set": bench_set(config).as_json(),
@@ -361,11 +463,26 @@ def summarize(config: VoiceBenchConfig, rows: list[dict], recognizer_name: str) 
         "by_list": _by_list(rows),
         "by_intent_and_list": {i: _by_list([r for r in rows if r["intent"] == i]) for i in ("pick", "learn")},
         "by_noise": {_noise(snr): _rates([r for r in rows if r["snr_db"] == snr]) for snr in config.snr_db},
+        # learns stored exactly under the spoken name (case, spaces, a plural aside), not only alike in sound
+        "learn_right_spelt": _ratio(sum(r["right_spelt"] for r in learns), len(learns)),
+        "turns": {**_turns(rows), "by_intent": {i: _turns([r for r in rows if r["intent"] == i])
+                                                for i in ("pick", "learn")}},
+        # every learn carried out, requested again in another voice and phrasing among all stored names
+        "round_trip": {**_rates(trips), "round_trip_rate": _rates(trips)["accuracy"], "by_list": _by_list(trips),
+                       "learns_carried_out": len(trips), "learns": len(learns),
+                       # learned (any name) and then found again, over every learn said
+                       "end_to_end": _ratio(sum(t["right"] for t in trips), len(learns)),
+                       "end_to_end_by_list": {split: _ratio(
+                           sum(t["right"] for t in trips if t["in_list"] == (split == "in-list")),
+                           sum(r["in_list"] == (split == "in-list") for r in learns)) for split in LIST_SPLIT},
+                       "turns": _turns(trips)},
         "table": table,
         "latency_s": {
             "median": float(np.median(latencies)) if len(latencies) else None,
             "p90": float(np.percentile(latencies, 90)) if len(latencies) else None,
             "median_2s_clips": float(np.median(two_s)) if len(two_s) else None,
+            "median_all_utterances": float(np.median(np.concatenate([latencies, answer_latencies])))
+            if len(latencies) else None,
             "n_2s_clips": int(len(two_s)),
             "clip_s_median": float(np.median([r["clip_s"] for r in rows])) if rows else None,
         },
@@ -373,7 +490,7 @@ def summarize(config: VoiceBenchConfig, rows: list[dict], recognizer_name: str) 
         "confirm": {
             "rate": _ratio(sum(r["confirm"] for r in rows), len(rows)),
             **{k: v for k, v in _rates([r for r in rows if r["confirm"]]).items() if k != "accuracy"},
-            "answers_misheard": sum(r["confirm"] and not r["answer_understood"] for r in rows),
+            "answers_misheard": sum(d["answer_understood"] is False for r in rows for d in r["dialogue"]),
             "answer_latency_median_s": float(np.median(answer_latencies)) if answer_latencies else None,
         },
         # clips that a first pass in a short window left unsure, heard again in the full one
@@ -381,6 +498,7 @@ def summarize(config: VoiceBenchConfig, rows: list[dict], recognizer_name: str) 
         if config.rescore and config.first_window_s and config.first_window_s < config.window_s else None,
         "errors": [r for r in rows if not r["right"]],
         "rows": rows,
+        "round_trip_rows": trips,
     }
 
 
@@ -396,9 +514,13 @@ def format_table(report: dict) -> str:
     lines = [f"set {report['set']['name']} ({report['set']['role']}), recognizer {report['recognizer']}",
              f"{'voice':<15} {'wpm':>4} {'noise':<10} {'n':>3} {'right':>5} {'accuracy':>8} {'refused':>8} {'wrong':>6}"]
     for row in report["table"]:
+        if not row["n"]:
+            continue
         lines.append(f"{row['voice']:<15} {row['wpm']:>4} {row['noise']:<10} {row['n']:>3} {row['right']:>5} "
                      f"{row['accuracy']:>8.3f} {row['refused_rate']:>8.3f} {row['wrong_action_rate']:>6.3f}")
     for noise, r in report["by_noise"].items():
+        if not r["n"]:
+            continue
         lines.append(f"{'all':<15} {'':>4} {noise:<10} {r['n']:>3} {r['right']:>5} {r['accuracy']:>8.3f} "
                      f"{r['refused_rate']:>8.3f} {r['wrong_action_rate']:>6.3f}")
     for intent, splits in report["by_intent_and_list"].items():
@@ -415,6 +537,14 @@ def format_table(report: dict) -> str:
     c = report["confirm"]
     lines.append(f"asked to confirm: {c['rate']:.3f} of clips ({c['right']} then right, {c['n'] - c['right']} dropped "
                  f"or wrong; answer latency median {c['answer_latency_median_s'] or float('nan'):.3f} s)")
+    t, rt = report["turns"], report["round_trip"]
+    lines.append(f"turns: mean {t['mean']} per command (max {t['max']}; asked on {t['asked']} of {report['n']}); "
+                 f"learns spelt as said {report['learn_right_spelt']}")
+    if rt["n"]:
+        by = rt["by_list"]
+        lines.append(f"round trip: {rt['right']}/{rt['n']} learned objects found again in another voice and phrasing "
+                     f"(in-list {by['in-list']['accuracy']}, out-of-list {by['out-of-list']['accuracy']}; wrong "
+                     f"{rt['wrong_action_rate']}); end to end {rt['end_to_end']} of {rt['learns']} learns")
     if report.get("full_window_rate") is not None:
         lines.append(f"heard again in the full window: {report['full_window_rate']:.3f} of clips")
     return "\n".join(lines)

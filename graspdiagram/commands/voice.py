@@ -29,7 +29,7 @@ def register(sub, bench_sub) -> None:
     add_json_option(hear, "the transcript, intent, object and match")
     add_store_option(hear, "object store to match against (default: the default store, if it exists)")
     hear.add_argument("--model", metavar="DIR",
-                      help="faster-whisper model folder, e.g. Whisper base (default: tiny.en)")
+                      help="tiny.en (default), base (the Whisper base wheels), or a faster-whisper model folder")
     hear.add_argument("--threshold", type=float, default=0.6, help="cosine similarity to accept a match (0.6)")
     _add_recognizer_options(hear)
     hear.add_argument("--no-rescore", action="store_true",
@@ -45,12 +45,20 @@ def register(sub, bench_sub) -> None:
                        help="noise conditions: 'clean' or an SNR in dB (white noise)")
     bench.add_argument("--per-condition", type=int, help="commands per voice x speed x noise (default: the set's)")
     bench.add_argument("--seed", type=int, help="default: the set's (another seed makes the run external)")
-    bench.add_argument("--model", metavar="DIR", help="faster-whisper model folder (default: tiny.en)")
+    bench.add_argument("--model", metavar="DIR",
+                       help="tiny.en (default), base (the Whisper base wheels), or a faster-whisper model folder")
     bench.add_argument("--threshold", type=float, default=0.6)
     _add_recognizer_options(bench)
     bench.add_argument("--no-rescore", action="store_true", help="the free beam search alone, for comparison")
     bench.add_argument("--no-confirm", action="store_true",
                        help="never ask 'did you say X?' (refuse an ambiguous object, learn an unlisted name as heard)")
+    bench.add_argument("--no-round-trip", action="store_true",
+                       help="skip requesting each learned object again in another voice and phrasing")
+    bench.add_argument("--sample", type=int, metavar="N",
+                       help="a seeded sample of N of the set's commands (an A/B on a subset of dev)")
+    bench.add_argument("--sample-seed", type=int, default=7, help="seed of --sample (7)")
+    bench.add_argument("--listed-similarity", choices=("sound", "spelling"), default="sound",
+                       help="how a vocabulary name's prior is weighed against what was heard (sound: phonemes)")
     bench.set_defaults(func=run_bench_voice)
 
     voice = sub.add_parser("voice", help="the simulated person's spoken requests (WAV clips)")
@@ -79,6 +87,10 @@ def _add_recognizer_options(parser: argparse.ArgumentParser) -> None:
                              "auto picks by the CPU's instructions (WhisperConfig.encoder)")
     parser.add_argument("--no-denoise", action="store_true",
                         help="recognise the audio as it is (no subtraction of steady background noise)")
+    parser.add_argument("--names-in-prompt", action="store_true",
+                        help="put the store's names after the command prompt in Whisper's context (not as hotwords)")
+    parser.add_argument("--vad", action="store_true", help="cut each clip to its speech first (Silero VAD)")
+    parser.add_argument("--beam", type=int, default=5, help="Whisper's beam size (5)")
 
 
 def _store_for(path: str | None):
@@ -102,19 +114,21 @@ def run_hear(args: argparse.Namespace) -> int:
         raise AudioError("give either an audio FILE or --mic SECONDS", "e.g. graspdiagram hear command.wav")
     clip = audio.load_audio(args.file) if args.file else audio.record_microphone(args.mic)
     recognizer = make_recognizer(args.model, args.window, args.first_window or None, args.encoder,
-                                 not args.no_denoise, not args.no_rescore)
+                                 not args.no_denoise, not args.no_rescore, names_in_prompt=args.names_in_prompt,
+                                 vad=args.vad, beam_size=args.beam)
     store = _store_for(args.store)
-    names, embeddings, encoder = [], None, None
+    names, embeddings, encoder, keys = [], None, None, {}
     if store is not None:
         with store:
             encoder = default_encoder()
             names, embeddings = store.name_embeddings()
+            keys = store.pronunciations()
     transcript = recognizer.transcribe(clip, hotwords=names)
     import numpy as np
 
     result = interpret_transcript(transcript, names,
                                   embeddings if embeddings is not None else np.zeros((0, 0), np.float32),
-                                  threshold=args.threshold, encoder=encoder)
+                                  threshold=args.threshold, encoder=encoder, keys=[keys.get(n, "") for n in names])
     heard = transcript.heard or transcript.text
     report = {
         **result.as_dict(), "heard": heard, "alternatives": list(transcript.alternatives),
@@ -169,6 +183,8 @@ def run_bench_voice(args: argparse.Namespace) -> int:
                          "apt-get install espeak-ng (make system-deps)")
     if args.per_condition is not None:
         check_range("per-condition", args.per_condition, 1)
+    if args.sample is not None:
+        check_range("sample", args.sample, 1)
     check_range("threshold", args.threshold, -1.0, 1.0)
     given = dict(voices=tuple(args.voices) if args.voices else None,
                  speeds_wpm=tuple(args.speeds) if args.speeds else None,
@@ -177,7 +193,9 @@ def run_bench_voice(args: argparse.Namespace) -> int:
                      snr_db=tuple(_snr(s) for s in args.snr), model_dir=args.model, window_s=args.window,
                      first_window_s=args.first_window or None,
                      encoder=args.encoder, denoise=not args.no_denoise, threshold=args.threshold,
-                     rescore=not args.no_rescore, confirm=not args.no_confirm)
+                     rescore=not args.no_rescore, confirm=not args.no_confirm, names_in_prompt=args.names_in_prompt,
+                     vad=args.vad, beam_size=args.beam, round_trip=not args.no_round_trip, sample=args.sample,
+                     sample_seed=args.sample_seed, listed_similarity=args.listed_similarity)
     config = set_config(args.set, **overrides)
     out = Output(args.json)
     out.say(bench_set(config).announce())

@@ -28,9 +28,10 @@ from graspdiagram.errors import GraspDiagramError, PerceptionError
 from graspdiagram.geometry import inverse
 from graspdiagram.harness.timing import ModelTimers
 from graspdiagram.harness.world import SimulatedWorld, World
-from graspdiagram.imitation.diagram import ImitationDiagram
+from graspdiagram.imitation.diagram import ImitationDiagram, Voice
 from graspdiagram.imitation.messages import Outcome, Result
 from graspdiagram.language.interpret import CONFIRM
+from graspdiagram.offload import Timing
 from graspdiagram.language.names import same_name
 from graspdiagram.scenario import Scenario
 from graspdiagram.simulated.person import Layout, SimulatedPerson
@@ -420,7 +421,21 @@ class _Run:
             compute["planning"] = steps.get("grasp transfer", 0.0)
         row.compute_s = {k: round(v, 4) for k, v in compute.items()}
         if request.intent == "pick" and "lifted_and_held" in phases:
-            row.request_to_lift_robot_seconds = round(phases["lifted_and_held"] + sum(compute.values()), 3)
+            row.request_to_lift_robot_seconds = round(phases["lifted_and_held"] - self._modelled(outcome)
+                                                      + sum(compute.values()), 3)
+
+    def _modelled(self, outcome: Outcome) -> float:
+        """The simulated seconds a pick spent waiting on its heavy steps' modelled latencies
+        (MODELLED timing; 0 where results come when ready): what the measured compute replaces
+        in a robot's latency."""
+        built = self.session.built
+        if built.timing is not Timing.MODELLED:
+            return 0.0
+        lat = built.latencies
+        looks = sum(1 for st in outcome.steps if st.step == "segment")
+        matched = sum(1 for st in outcome.steps if st.step == "match")
+        speech = lat.speech if built.voice is Voice.AUDIO else 0.0
+        return speech + looks * lat.segmentation + matched * lat.matching + lat.planning
 
     def _judge(self, outcome: Outcome) -> None:
         """What really happened in the world, by station/grasp_check.py's judge."""

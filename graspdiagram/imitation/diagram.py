@@ -119,6 +119,9 @@ class ImitationDiagram:
     matcher: MatcherSystem
     inbox: Inbox
     hand_model: str | None  # the simulated person's hand instance (None on hardware)
+    voice: Voice  # spoken requests through Whisper, or texts
+    timing: Timing  # when the heavy steps' results are visible
+    latencies: WorkLatencies  # ... in MODELLED timing, this long after their requests
 
 
 def build_imitation_diagram(scenario: Scenario, models: Models, config: ImitationConfig | None = None,
@@ -236,4 +239,4 @@ def build_imitation_diagram(scenario: Scenario, models: Models, config: Imitatio
     diagram = builder.Build()
     diagram.set_name(f"imitation_{scenario.arm}")
     return ImitationDiagram(diagram, station, supervisor, motion, utterances, interpreter, segmenter,
-                            matcher, inbox, HAND_INSTANCE if with_hand else None)
+                            matcher, inbox, HAND_INSTANCE if with_hand else None, cfg.voice, timing, lat)

@@ -52,6 +52,7 @@ from graspdiagram.language.audio import AudioClip
 from graspdiagram.language.denoise import DenoiseConfig
 from graspdiagram.language.intent import DATIVE_VERBS, LEARN, PICK, TRAILER_WORDS, parse_command
 from graspdiagram.language.object_vocabulary import object_vocabulary
+from graspdiagram.language.pronounce import phoneme_similarity, phonemes
 from graspdiagram.language.whisper_decoder import WhisperTextDecoder
 
 
@@ -73,12 +74,19 @@ class RescoreConfig:
     # Encoder window of a first, faster pass (asr.WhisperConfig.window_s); a transcript that
     # is not sure (is_sure) is heard again in the full window. None: one pass, full window.
     first_window_s: float | None = 10.0
-    # A vocabulary name gets its full bonus only where it is spelt like something heard (a
+    # A vocabulary name gets its full bonus only where it sounds like something heard (a
     # correction: "hand rush" -> "hair brush"); one that only the acoustic shortlist brought
-    # in ("keys" where the beam said "kazoo") gets less, down to none at or below
-    # `listed_zero_similarity` (spelling_similarity). Both 0: the full bonus always.
-    listed_zero_similarity: float = 0.3
-    listed_full_similarity: float = 0.6
+    # in ("keys" where the beam said "kazoo", "battery" where it said "material") gets less,
+    # down to none at or below `listed_zero_similarity`. Both 0: the full bonus always.
+    # `listed_similarity`: "sound" (pronounce.phoneme_similarity of the phonemes) or
+    # "spelling" (spelling_similarity, the rule until 2026-12-18 with a ramp of 0.3-0.6).
+    listed_similarity: str = "sound"
+    listed_zero_similarity: float = 0.55
+    listed_full_similarity: float = 0.8
+    sound_shortlist: int = 8  # vocabulary names per learn slot by how alike they sound to the heard phrase
+    # Readings of the chosen object kept for its pronunciation key: candidates of the same
+    # intent within this many nats of the best (and the n-best's own object phrases).
+    reading_margin: float = 3.0
 
     def prior(self, kind: str, similarity: float = 1.0) -> float:
         """The log-prior of a candidate's object by where it comes from and, for a vocabulary
@@ -315,10 +323,16 @@ class CommandRecognizer:
         return sorted(out.values(), key=lambda c: -c.score)
 
     def prior_of(self, name: str, kind: str, heard: Sequence[str]) -> float:
-        """RescoreConfig.prior of a name put into a slot, by its spelling against the heard phrases."""
+        """RescoreConfig.prior of a name put into a slot, by how alike it sounds (or is spelt,
+        RescoreConfig.listed_similarity) to the nearest heard phrase."""
         if kind != LISTED:
             return self.config.prior(kind)
-        return self.config.prior(kind, max((spelling_similarity(name, h) for h in heard), default=0.0))
+        return self.config.prior(kind, self.similarity(name, heard))
+
+    def similarity(self, name: str, heard: Sequence[str]) -> float:
+        if self.config.listed_similarity == "spelling":
+            return max((spelling_similarity(name, h) for h in heard), default=0.0)
+        return max((sound_alike(name, h) for h in heard), default=0.0)
 
     def kind_of(self, command, known: list[str]) -> str:
         """Where a heard hypothesis's object stands, as for a candidate made from it: a heard
@@ -345,11 +359,16 @@ class CommandRecognizer:
         spelling = np.array([spelling_similarity(slot.heard, n) for n, _ in pool])
         first = np.array([float(state.last_logprobs[encode(n)[0]]) for n, _ in pool])
         chosen = set(np.argsort(-spelling)[:k]) | set(np.argsort(-first)[:k])
+        if slot.intent == LEARN and self.config.sound_shortlist:
+            sound = np.array([sound_alike(slot.heard, n) for n, _ in pool])
+            chosen |= set(np.argsort(-sound)[: self.config.sound_shortlist])
         return [pool[i] for i in sorted(chosen)]
 
     def choose(self, decoding: Decoding, candidates: Sequence[Candidate]) -> Transcript:
         """The best candidate (score + prior bonus) as a transcript; ambiguous if another
-        object comes within the margin."""
+        object comes within the margin. A learn of a longer name that holds the best one
+        ("red marker" beside "marker") is another name, not a rival: the audio alone (score
+        without the prior) decides between the two."""
         base = Transcript(text=decoding.texts[0] if decoding.texts else "", no_speech_prob=decoding.no_speech_prob,
                           avg_logprob=decoding.scores[0] if decoding.scores else 0.0,
                           alternatives=tuple(decoding.texts[1:]), heard=decoding.texts[0] if decoding.texts else "")
@@ -360,22 +379,55 @@ class CommandRecognizer:
         best = ranked[0]
         if best.intent not in (PICK, LEARN) or not best.object:
             return replace(base, text=best.text, rescored=True, alternatives=())
+        if best.intent == LEARN:
+            longer = [c for c in ranked if c.intent == LEARN and c.object and extends(c.object, best.object)
+                      and c.score > best.score]
+            if longer:
+                best = max(longer, key=lambda c: c.score)
         # A rival is another action: a pick of another stored name, a learn of another name.
         same = lambda c: c.intent == best.intent and _letters(c.object) == _letters(best.object)  # noqa: E731
-        rivals = [c for c in ranked[1:] if c.object and not same(c)
+        nested = lambda c: c.intent == LEARN and best.intent == LEARN and (  # noqa: E731
+            extends(c.object, best.object) or extends(best.object, c.object))
+        rivals = [c for c in ranked if c is not best and c.object and not same(c) and not nested(c)
                   and (c.intent == LEARN or c.intent == PICK and c.kind == KNOWN)]
         ambiguous = ()
         margin = best.total() - rivals[0].total() if rivals else None
         if margin is not None and margin < self.config.ambiguity_margin:
             ambiguous = (best.object, rivals[0].object)
+        heard = [parse_command(t).object for t in decoding.texts[: self.config.max_hypotheses]]
+        heard = [h for h in heard if h]
+        close = [c.object for c in ranked if c.intent == best.intent and c.object
+                 and best.total() - c.total() <= self.config.reading_margin]
+        readings = tuple(r for r in dict.fromkeys(heard + close) if _letters(r) != _letters(best.object))
+        literal = best.kind == HEARD or any(_letters(h) == _letters(best.object) for h in heard)
+        sounds = 1.0 if literal else min(0.999, max((sound_alike(best.object, h) for h in heard), default=0.0))
         return replace(base, text=best.text, rescored=True, ambiguous=ambiguous, alternatives=(),
-                       object_kind=best.kind, margin=margin)
+                       object_kind=best.kind, margin=margin, intent=best.intent, object=best.object,
+                       readings=readings[:6], sounds_heard=round(sounds, 3))
+
+
+def extends(longer: str, shorter: str) -> bool:
+    """Whether name `longer` holds every word of `shorter` in order and more ("red marker",
+    "marker"): a name of its own, not a mishearing of the shorter one."""
+    a, b = longer.lower().split(), shorter.lower().split()
+    return len(a) > len(b) > 0 and any(a[i:i + len(b)] == b for i in range(len(a) - len(b) + 1))
+
+
+def sound_alike(a: str, b: str) -> float:
+    """How alike two phrases sound (pronounce.phoneme_similarity of their phonemes)."""
+    return phoneme_similarity(phonemes(a), phonemes(b))
 
 
 def make_recognizer(model_dir: str | None = None, window_s: float = 30.0, first_window_s: float | None = 10.0,
-                    encoder: str = "auto", denoise: bool = True, rescore: bool = True):
-    """The recognizer `hear` and `bench voice` run: Whisper, rescored as commands unless
-    `rescore` is False (then Whisper's free transcript, one pass in `window_s`)."""
+                    encoder: str = "auto", denoise: bool = True, rescore: bool = True, *,
+                    names_in_prompt: bool = False, vad: bool = False, beam_size: int = 5,
+                    listed_similarity: str = "sound"):
+    """The recognizer `hear` and `bench voice` run: Whisper (`model_dir`: None / "tiny.en",
+    "base", or a folder), rescored as commands unless `rescore` is False (then Whisper's free
+    transcript, one pass in `window_s`)."""
     whisper = WhisperRecognizer(WhisperConfig(model_dir=model_dir, window_s=window_s, encoder=encoder,
-                                              denoise=DenoiseConfig(enabled=denoise)))
-    return CommandRecognizer(whisper, RescoreConfig(first_window_s=first_window_s)) if rescore else whisper
+                                              denoise=DenoiseConfig(enabled=denoise), names_in_prompt=names_in_prompt,
+                                              vad=vad, beam_size=beam_size))
+    if not rescore:
+        return whisper
+    return CommandRecognizer(whisper, RescoreConfig(first_window_s=first_window_s, listed_similarity=listed_similarity))

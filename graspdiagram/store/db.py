@@ -10,7 +10,9 @@
 - Forgetting an object drops its cached arrays and its demonstrations too (the robot forgets
   the object entirely); trained-weights files named by those demonstrations stay on disk, the
   store does not own them.
-- Names are unique regardless of case ("Mug" and "mug" are one object).
+- Names are unique regardless of case ("Mug" and "mug" are one object). Each keeps the name as
+  heard and its pronunciation key (`pronunciations`, `set_pronunciation`; in LearnedObject.extra
+  under "pronunciation"); renaming an object drops its key (it no longer says the new name).
 - One connection per store, guarded by a lock: safe to share between the threads of one process.
 """
 
@@ -30,7 +32,9 @@ from graspdiagram.errors import StoreError
 from graspdiagram.store import archive, codecs, schema
 from graspdiagram.store.rows import (
     DEMO_COLUMNS,
+    N_OBJECT_COLUMNS,
     OBJECT_COLUMNS,
+    check_pronunciation,
     check_embedding,
     check_name,
     demo_from_row,
@@ -241,12 +245,12 @@ class ObjectStore:
         if existing:
             conn.execute("DELETE FROM objects WHERE id = ?", (existing[0],))
             cursor = conn.execute(
-                f"INSERT INTO objects ({OBJECT_COLUMNS}) VALUES ({', '.join('?' * 15)})",
+                f"INSERT INTO objects ({OBJECT_COLUMNS}) VALUES ({', '.join('?' * N_OBJECT_COLUMNS)})",
                 (existing[0], *row))
         else:
             cursor = conn.execute(
                 f"INSERT INTO objects ({OBJECT_COLUMNS.removeprefix('id, ')}) "
-                f"VALUES ({', '.join('?' * 14)})", row)
+                f"VALUES ({', '.join('?' * (N_OBJECT_COLUMNS - 1))})", row)
         return int(cursor.lastrowid)
 
     def get_object(self, name_or_id: str | int) -> LearnedObject:
@@ -306,6 +310,20 @@ class ObjectStore:
             )
         return [r[0] for r in rows], np.stack(vectors)
 
+    def pronunciations(self) -> dict[str, str]:
+        """name -> pronunciation key ('' where none was recorded), for the request match by sound."""
+        with self._reading() as conn:
+            return {r[0]: r[1] for r in conn.execute("SELECT name, pronunciation FROM objects ORDER BY id")}
+
+    def set_pronunciation(self, name: str, key: str) -> None:
+        """Records the pronunciation key of the object `name` (any case)."""
+        key = check_pronunciation(key)
+        with self._writing() as conn:
+            row = self._find_object_row(conn, name, "SELECT id, name FROM objects")
+            if row is None:
+                raise self._unknown(conn, name)
+            conn.execute("UPDATE objects SET pronunciation = ? WHERE id = ?", (key, row[0]))
+
     def rename_object(self, old: str, new: str, new_embedding: np.ndarray | None = None,
                       embedding_model: str | None = None) -> None:
         """Renames an object (and its demonstrations). The name embedding is replaced by
@@ -326,7 +344,8 @@ class ObjectStore:
                 raise StoreError(f"store {self.path} already has an object named {clash[1]!r}",
                                  "choose another new name, or forget that object first")
             if row is not None:
-                conn.execute("UPDATE objects SET name = ? WHERE id = ?", (new, row[0]))
+                conn.execute("UPDATE objects SET pronunciation = CASE WHEN name = ? THEN pronunciation ELSE '' END, "
+                             "name = ? WHERE id = ?", (new, new, row[0]))
                 if emb_blob is not None:
                     conn.execute("UPDATE objects SET name_embedding = ? WHERE id = ?",
                                  (emb_blob, row[0]))

@@ -16,8 +16,12 @@ METHODS = ("imitation", "single-demo")
 
 OBJECT_COLUMNS = (
     "id, name, name_embedding, embedding_model, image_png, mask_png, principal_axis, method, "
-    "hand_landmarks, grasp_X_FG, grasp_width, grasp_frame, grasp_extra, learned_at, extra"
+    "hand_landmarks, grasp_X_FG, grasp_width, grasp_frame, grasp_extra, learned_at, extra, pronunciation"
 )
+N_OBJECT_COLUMNS = len(OBJECT_COLUMNS.split(","))
+# The name's pronunciation key (schema v3) travels in LearnedObject.extra under this key: it is
+# its own column in the file, and an export (archive.py) carries it with the other details.
+PRONUNCIATION = "pronunciation"
 DEMO_COLUMNS = (
     "id, object_name, arm, X_WHover, X_WGrasp, gripper_width, gripper_force, hover_png, "
     "weights_path, recorded_at, extra"
@@ -77,13 +81,21 @@ def object_row(obj: LearnedObject) -> tuple:
         name, codecs.encode_array(embedding), str(obj.embedding_model),
         codecs.encode_rgb_png(image), codecs.encode_mask_png(mask), float(obj.principal_axis),
         obj.method, hand, X_FG, width, frame, grasp_extra, float(obj.learned_at),
-        codecs.encode_json(obj.extra),
+        codecs.encode_json({k: v for k, v in obj.extra.items() if k != PRONUNCIATION}),
+        check_pronunciation(obj.extra.get(PRONUNCIATION, "")),
     )
+
+
+def check_pronunciation(key) -> str:
+    if not isinstance(key, str):
+        raise StoreError(f"a pronunciation key must be text, got {type(key).__name__}",
+                         "make it with graspdiagram.language.pronounce.make_key")
+    return key.strip()
 
 
 def object_from_row(row) -> LearnedObject:
     (oid, name, emb, emb_model, image_png, mask_png, axis, method, hand, X_FG, width, frame,
-     grasp_extra, learned_at, extra) = row
+     grasp_extra, learned_at, extra, pronunciation) = row
     grasp = None
     if X_FG is not None:
         grasp = ParallelGrasp(X_FG=codecs.decode_array(X_FG), width=float(width),
@@ -99,7 +111,7 @@ def object_from_row(row) -> LearnedObject:
         grasp=grasp,
         learned_at=float(learned_at),
         embedding_model=emb_model,
-        extra=codecs.decode_json(extra),
+        extra={**codecs.decode_json(extra), **({PRONUNCIATION: pronunciation} if pronunciation else {})},
         id=int(oid),
     )
 

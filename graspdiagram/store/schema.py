@@ -11,6 +11,11 @@ History:
 - v2: embeddings as .npy (dtype and shape kept), the encoder's id (`embedding_model`), the grasp
   in typed columns, `extra` details, case-insensitive unique names, and the `demonstrations`
   and `cached_arrays` tables.
+- v3: `pronunciation`, the name's pronunciation key (graspdiagram.language.pronounce: phonemes
+  of the name as heard and of other readings of it), so that a request spelt otherwise by the
+  recognizer still finds the object; '' where none was recorded (objects of older stores: the
+  key is then made from the name when it is needed). Added as a column: v2 files upgrade in
+  place, and their rows keep every value.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from graspdiagram.errors import StoreError
 from graspdiagram.store import codecs
 
 APPLICATION_ID = 0x47444F53  # "GDOS": graspdiagram object store
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 
 # Kept verbatim so tests (and anyone holding an old file) can build a v1 store.
 SCHEMA_V1 = """
@@ -88,9 +93,12 @@ CREATE TABLE cached_arrays (
 """
 
 
+_V3_COLUMNS = "ALTER TABLE objects ADD COLUMN pronunciation TEXT NOT NULL DEFAULT ''"
+
+
 def create_current(conn: sqlite3.Connection) -> None:
     """Builds an empty store at SCHEMA_VERSION (inside the caller's transaction)."""
-    _executescript_in_transaction(conn, _OBJECTS_V2 + _OTHER_TABLES_V2)
+    _executescript_in_transaction(conn, _OBJECTS_V2 + _OTHER_TABLES_V2 + ";" + _V3_COLUMNS)
     conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
     conn.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
 
@@ -145,8 +153,12 @@ def _migrate_v1_to_v2(conn: sqlite3.Connection) -> None:
     _executescript_in_transaction(conn, _OTHER_TABLES_V2)
 
 
+def _migrate_v2_to_v3(conn: sqlite3.Connection) -> None:
+    conn.execute(_V3_COLUMNS)
+
+
 # MIGRATIONS[v] upgrades a store at version v to version v + 1.
-MIGRATIONS: dict[int, Callable[[sqlite3.Connection], None]] = {1: _migrate_v1_to_v2}
+MIGRATIONS: dict[int, Callable[[sqlite3.Connection], None]] = {1: _migrate_v1_to_v2, 2: _migrate_v2_to_v3}
 
 
 def migrate(conn: sqlite3.Connection, from_version: int) -> None:

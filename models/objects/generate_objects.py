@@ -438,9 +438,50 @@ def specs() -> list[ObjectSpec]:
     ]
 
 
-def write_all(out: Path) -> list[Path]:
+def _ring(name: str, description: str, n_seg: int, r_mid: float, wall: float, height: float,
+          rgba: tuple, mass: float) -> ObjectSpec:
+    """A ring of box segments round a hole, standing on the table (grasped across its wall)."""
+    parts = []
+    for i in range(n_seg):
+        a = 2 * math.pi * i / n_seg
+        seg_len = 2 * (r_mid + wall / 2) * math.tan(math.pi / n_seg) + 0.001
+        parts.append(Part(f"ring{i}", "box", (wall, seg_len, height),
+                          (r_mid * math.cos(a), r_mid * math.sin(a), height / 2), (0, 0, a), rgba))
+    return ObjectSpec(name, description, mass, parts, grasp_xyz=(0, r_mid, 0.7 * height), grasp_yaw=0.0,
+                      grasp_width=wall, tags=["standing", "ring"])
+
+
+def trait_specs() -> list[ObjectSpec]:
+    """Development probes of the traits the single-demo evaluation objects that fail share (a
+    ring, a tall object standing, a thin one lying): other sizes and colours, in no set of the
+    household objects (models/trait_objects; docs/evaluation.md)."""
+    return [
+        _ring("ring_probe", "rubber ring", 10, 0.040, 0.012, 0.030, (0.2, 0.45, 0.75, 1), 0.06),
+        ObjectSpec(
+            "tall_probe",
+            "tall tin can",
+            0.15,
+            [Part("body", "cylinder", (0.024, 0.13), (0, 0, 0.065), (0, 0, 0), (0.7, 0.3, 0.25, 1)),
+             Part("lid", "cylinder", (0.0245, 0.006), (0, 0, 0.133), (0, 0, 0), GREY)],
+            grasp_xyz=(0, 0, 0.09),
+            grasp_width=0.048,
+            tags=["standing", "tall"],
+        ),
+        ObjectSpec(
+            "stick_probe",
+            "thin wooden dowel",
+            0.012,
+            [_lying_cylinder("dowel", 0.008, 0.14, -0.07, (0.75, 0.55, 0.3, 1))],
+            grasp_xyz=(0.01, 0, 0.01),
+            grasp_width=0.016,
+            tags=["lying", "cylindrical"],
+        ),
+    ]
+
+
+def write_all(out: Path, which=None) -> list[Path]:
     written = []
-    for spec in specs():
+    for spec in (which or specs)():
         folder = out / spec.name
         folder.mkdir(parents=True, exist_ok=True)
         for fname, text in ((f"{spec.name}.sdf", sdf_text(spec)), ("object.yaml", yaml_text(spec))):
@@ -451,10 +492,13 @@ def write_all(out: Path) -> list[Path]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=HERE)
+    parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--traits", action="store_true",
+                        help="the development trait probes (models/trait_objects) instead of the household objects")
     args = parser.parse_args()
-    files = write_all(args.out)
-    print(f"wrote {len(files)} files under {args.out}")
+    out = args.out or (HERE.parent / "trait_objects" if args.traits else HERE)
+    files = write_all(out, trait_specs if args.traits else specs)
+    print(f"wrote {len(files)} files under {out}")
 
 
 if __name__ == "__main__":

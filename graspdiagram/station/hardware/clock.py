@@ -17,8 +17,9 @@ clock_for(config) is the scenario's (hardware.clock, hardware.time_scale). The d
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Protocol
 
 from graspdiagram.errors import ScenarioError
 from graspdiagram.scenario import HardwareConfig
@@ -47,7 +48,7 @@ class Clock(Protocol):
 
 def utime(clock: Clock, context) -> int:
     """The clock's now as an lcmt message's utime (microseconds)."""
-    return int(round(clock.now(context) * 1e6))
+    return round(clock.now(context) * 1e6)
 
 
 @dataclass(frozen=True)
