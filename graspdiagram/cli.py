@@ -10,6 +10,7 @@ and exit 2.
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import importlib
 import sys
 
@@ -44,6 +45,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # A crash in native code (Drake, VTK, torch) prints every thread's Python stack: the worker
+    # threads of graspdiagram/offload.py run beside the simulator. (pytest enables its own.)
+    if not faulthandler.is_enabled() and sys.__stderr__ is not None:
+        faulthandler.enable(file=sys.__stderr__)
     args = build_parser().parse_args(argv)
     return run_command(lambda: args.func(args))
 

@@ -1,10 +1,11 @@
 """The station side of the two-process rehearsal: drives `graspdiagram hwsim` in another process
 over LCM (run by tests/test_hwsim_two_process.py inside a network namespace).
 
-python tests/hardware_client.py SCENARIO: waits for the arm's status, moves the grasp frame,
-closes the gripper, reads camera frames; prints one JSON line (errors, latency, faults). It runs
-at the scenario's hardware.time_scale, as hwsim does, and every age and latency it reports is
-in the station's clock's (rehearsal) seconds; the wall-clock figures are marked _wall.
+python tests/hardware_client.py SCENARIO: waits until every stream has flowed for a second
+without a fault (a start-up fault is reset), moves the grasp frame, closes the gripper, reads
+camera frames; prints one JSON line (errors, latency, faults). It runs at the scenario's
+hardware.time_scale, as hwsim does, and every age and latency it reports is in the station's
+clock's (rehearsal) seconds; the wall-clock figures are marked _wall.
 """
 
 from __future__ import annotations
@@ -24,6 +25,9 @@ from graspdiagram.station.hardware.clock import utime
 from graspdiagram.station.factory import make_station
 
 STARTUP_TIMEOUT_S = 120.0  # wall s for hwsim beside it to start (a timeout, not a bound)
+# Simulated s every stream must have flowed without a fault before the motion: hwsim's start
+# (its renderer's first frames, both processes' first messages) is over by then.
+SETTLE_S = 1.0
 TYPES = {"panda": (lcmt_panda_command, lcmt_panda_status), "gen3": (lcmt_jaco_command, lcmt_jaco_status)}
 
 
@@ -40,12 +44,16 @@ def main(path: str) -> dict:
     context = station.GetMyMutableContextFromRoot(simulator.get_mutable_context())
     simulator.Initialize()
     startup_faults = set()
-    deadline = time.time() + STARTUP_TIMEOUT_S
-    while time.time() < deadline:  # until every stream flows; a start-up fault gets one reset
+    deadline, clean_since = time.time() + STARTUP_TIMEOUT_S, None
+    while time.time() < deadline:  # until every stream has flowed for SETTLE_S; a start-up fault is reset
         simulator.AdvanceTo(context.get_time() + 0.1)
         fault = station.GetOutputPort(ports.FAULT).Eval(context)
         if not fault:
-            break
+            clean_since = context.get_time() if clean_since is None else clean_since
+            if context.get_time() - clean_since >= SETTLE_S - 1e-9:
+                break
+            continue
+        clean_since = None
         startup_faults.add(fault)
         reset = 0.0 if fault.startswith("waiting") else 1.0 - station.GetInputPort(ports.FAULT_RESET).Eval(context)[0] \
             if station.GetInputPort(ports.FAULT_RESET).HasValue(context) else 1.0
@@ -56,19 +64,23 @@ def main(path: str) -> dict:
     station.GetInputPort(ports.EE_POSE_COMMAND).FixValue(context, target)
     station.GetInputPort(ports.GRIPPER_COMMAND).FixValue(context, [0.0, 40.0])
     motion_utime = utime(clock, None)  # holds before this repeat the position hwsim starts at
-    faults = set()
+    faults, fault_at = set(), None
     t_end = context.get_time() + 2.5
     slowest_chunk = 0.0
     while context.get_time() < t_end:
         wall = time.time()
         simulator.AdvanceTo(min(t_end, context.get_time() + 0.05))
         slowest_chunk = max(slowest_chunk, time.time() - wall)
-        faults.add(station.GetOutputPort(ports.FAULT).Eval(context))
+        fault = station.GetOutputPort(ports.FAULT).Eval(context)
+        if fault and fault_at is None:
+            fault_at = clock.now(None) - motion_utime * 1e-6
+        faults.add(fault)
     X = station.GetOutputPort(ports.EE_POSE).Eval(context)
     color = station.GetOutputPort(ports.COLOR_IMAGE).Eval(context)
     depth = station.GetOutputPort(ports.DEPTH_IMAGE).Eval(context)
     ages = np.array([arrived - status.utime * 1e-6 for arrived, status in echoed])
-    gaps = np.diff([arrived for arrived, _ in echoed])
+    arrivals = np.array([arrived for arrived, _ in echoed])
+    gaps = np.diff(arrivals)
     latency = []
     if scenario.arm == "panda":  # the status echoes the target it tracks
         seen = set()
@@ -86,6 +98,9 @@ def main(path: str) -> dict:
         "status_age_at_handling_ms": {"median": 1e3 * float(np.median(ages)), "p99": 1e3 * float(np.percentile(ages, 99)),
                                        "max": 1e3 * float(ages.max())},
         "status_gap_max_ms": 1e3 * float(gaps.max()),
+        "status_gaps_over_20ms": [[round(float(arrivals[k + 1]) - motion_utime * 1e-6, 3), round(1e3 * float(gaps[k]), 1)]
+                                  for k in np.flatnonzero(gaps > 0.02)],  # [s after the motion began, ms]
+        "fault_after_motion_s": fault_at,
         "slowest_50ms_chunk_s_wall": slowest_chunk,
         "time_scale": scenario.hardware.time_scale,
         "status_gap_max_after_motion_s": float(echoed[int(np.argmax(gaps))][0] - motion_utime * 1e-6),

@@ -167,15 +167,27 @@ def test_bench_sets_are_disjoint_and_outcomes_are_counted():
     assert bench.outcome(pick, Interpretation(intent="pick", object="fork", ok=False)) == "refused"
     learn = bench.SpokenCommand("learn the hair brush", "learn", "hair brush", "en-us", 150, None)
     assert bench.outcome(learn, Interpretation(intent="learn", object="hairbrush", ok=True)) == "right"
+    # a learn is right when its name sounds like the one said (the speaker's judgement) ...
+    metronome = bench.SpokenCommand("learn the metronome", "learn", "metronome", "en-us", 150, None)
+    assert bench.outcome(metronome, Interpretation(intent="learn", object="metro gnome", ok=True)) == "right"
+    # ... and wrong when it does not; refused when the robot did not act
     assert bench.outcome(learn, Interpretation(intent="learn", object="hand rush", ok=True)) == "wrong"
+    assert bench.outcome(learn, Interpretation(intent="learn", object="hair brush", ok=False)) == "refused"
 
     rows = [dict(voice="en-us", wpm=150, snr_db=None, intent="pick", got_intent="pick", right=r == "right",
                  outcome=r, latency_s=0.5, clip_s=2.0, window_s=w, in_list=listed, confirm=asked,
-                 answer_latency_s=0.4, answer_understood=True)
+                 answer_latency_s=[0.4] if asked else [], turns=int(asked), right_spelt=False,
+                 dialogue=[dict(answer="yes", answer_understood=True)] if asked else [])
             for r, w, listed, asked in (("right", 10.0, True, False), ("right", 10.0, False, True),
                                         ("refused", 30.0, False, True), ("wrong", 10.0, True, False))]
     config = bench.VoiceBenchConfig(voices=("en-us",), speeds_wpm=(150,), snr_db=(None,))
-    report = bench.summarize(config, rows, "test")
+    trips = [dict(right=r, outcome="right" if r else "refused", in_list=listed, turns=t)
+             for r, listed, t in ((True, False, 0), (False, False, 2), (True, True, 1))]
+    report = bench.summarize(config, rows, "test", trips)
+    assert report["turns"]["mean"] == 0.5 and report["turns"]["asked"] == 2
+    assert report["round_trip"]["round_trip_rate"] == round(2 / 3, 4)
+    assert report["round_trip"]["by_list"]["out-of-list"]["accuracy"] == 0.5
+    assert "round trip: 2/3" in bench.format_table(report)
     assert (report["accuracy"], report["refused_rate"], report["wrong_action_rate"]) == (0.5, 0.25, 0.25)
     assert report["full_window_rate"] == 0.25  # the clip heard again in the 30 s window
     assert report["table"][0]["n"] == 4 and "refused" in bench.format_table(report)
@@ -189,6 +201,12 @@ def test_bench_sets_are_disjoint_and_outcomes_are_counted():
     assert bench.summarize(dev, rows, "test")["set"] == bench.SETS[0].as_json()
     one_pass = bench.summarize(bench.VoiceBenchConfig(first_window_s=None), rows, "test")
     assert one_pass["full_window_rate"] is None
+    # a seeded sample of the set's commands is still the set (said so), in the set's order
+    sample = bench.set_config("dev", sample=12)
+    sampled = bench.make_commands(sample)
+    assert len(sampled) == 12 and all(c in commands for c in sampled)
+    assert [commands.index(c) for c in sampled] == sorted(commands.index(c) for c in sampled)
+    assert bench.bench_set(sample).role == "development" and "sample" in bench.bench_set(sample).what
 
 
 @pytest.mark.skipif(espeak_path() is None, reason="espeak-ng is not installed (apt-get install espeak-ng)")
@@ -202,3 +220,47 @@ def test_bench_voice_refuses_bad_options_before_any_work(tmp_path, capsys):
     with pytest.raises(SystemExit):  # argparse: only the sets of bench/voice.py SETS
         main(["bench", "voice", "--json", str(out), "--set", "bench"])
     assert not out.exists()
+
+
+@pytest.mark.skipif(espeak_path() is None, reason="espeak-ng is not installed (apt-get install espeak-ng)")
+def test_bench_voice_refuses_a_bad_beam_or_sample_before_any_work(tmp_path, capsys):
+    out = tmp_path / "voice.json"
+    assert main(["bench", "voice", "--json", str(out), "--beam", "0"]) == 2
+    assert "--beam 0 is out of range" in capsys.readouterr().err
+    assert main(["bench", "voice", "--json", str(out), "--sample", "100000"]) == 2
+    err = capsys.readouterr().err
+    assert "--sample 100000 is not a sample of the 240 commands of the dev set" in err and "fix:" in err
+    assert main(["hear", str(tmp_path / "x.wav"), "--beam", "0"]) == 2
+    assert "--beam 0 is out of range" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.skipif(espeak_path() is None, reason="espeak-ng is not installed (apt-get install espeak-ng)")
+def test_bench_voice_options_reach_the_recognizer_and_the_report(tmp_path, monkeypatch, capsys):
+    """--names-in-prompt, --vad, --beam, --listed-similarity, --no-round-trip and --sample end up in
+    the bench's config, in the recognizer it builds (WhisperConfig / RescoreConfig) and in the JSON."""
+    from graspdiagram.bench import voice as bench
+
+    seen = {}
+
+    def fake_run(config, progress=True):
+        seen["config"] = config
+        return {"set": bench.bench_set(config).as_json(), "accuracy": 0.5}
+
+    monkeypatch.setattr(bench, "run_voice_bench", fake_run)
+    monkeypatch.setattr(bench, "format_table", lambda report: "table")
+    out = tmp_path / "voice.json"
+    assert main(["bench", "voice", "--json", str(out), "--names-in-prompt", "--vad", "--beam", "3",
+                 "--listed-similarity", "spelling", "--no-round-trip", "--sample", "12", "--sample-seed", "3"]) == 0
+    config = seen["config"]
+    assert (config.names_in_prompt, config.vad, config.beam_size, config.listed_similarity, config.round_trip,
+            config.sample, config.sample_seed) == (True, True, 3, "spelling", False, 12, 3)
+    report = json.loads(out.read_text())
+    assert report["set"]["role"] == "development" and "sample (seed 3) of 12" in report["set"]["what"]
+    assert report["run"]["config"]["bench"]["names_in_prompt"] is True  # the record names the settings
+    recognizer = bench.make_recognizer(config)  # built, not loaded
+    assert (recognizer.whisper.config.names_in_prompt, recognizer.whisper.config.vad,
+            recognizer.whisper.config.beam_size, recognizer.config.listed_similarity) == (True, True, 3, "spelling")
+    default = bench.make_recognizer(bench.set_config("dev"))
+    assert (default.whisper.config.names_in_prompt, default.whisper.config.vad,
+            default.whisper.config.beam_size) == (False, False, 5)

@@ -38,6 +38,7 @@ from graspdiagram.scenario import Scenario, without_cameras
 from graspdiagram.station import ports
 from graspdiagram.station.arms import arm_spec
 from graspdiagram.station.hardware.camera import add_lcm_camera
+from graspdiagram.station.hardware.clock import SimulationClock
 from graspdiagram.station.hardware.panda import position_command
 from graspdiagram.station.hardware.station import HardwareStation
 
@@ -421,23 +422,39 @@ def test_wrong_kortex_credentials_give_a_clear_error_and_leave_nothing_open(fake
 
 
 class BridgeTicker(LeafSystem):
-    """Ticks a bridge every `period` of simulated time (the bridge's loop, in one process)."""
+    """Ticks a bridge every `period` of simulated time (the bridge's loop, in one process).
+    `now()`, the bridge's clock, is the simulation clock at the tick (SIMULATION_EPOCH +
+    simulated time), the clock the station runs on here: both sides stamp and judge expiry in
+    simulated seconds, so the round trip keeps the real limits however slowly this machine
+    runs the simulation."""
 
-    def __init__(self, bridge, period: float):
+    def __init__(self, period: float, clock: SimulationClock):
         super().__init__()
-        self.DeclarePeriodicPublishEvent(period, 0.0, lambda context: bridge.tick())
+        self.bridge, self._clock, self._now = None, clock, None
+        self.DeclarePeriodicPublishEvent(period, 0.0, self._tick)
+
+    def now(self) -> float:
+        assert self._now is not None, "the bridge's clock read outside a tick"
+        return self._now
+
+    def _tick(self, context) -> None:
+        self._now = self._clock.now(context)
+        self.bridge.tick()
 
 
 @pytest.mark.parametrize("arm_name", ["panda", "gen3"])
-def test_round_trip_the_station_follows_the_fake_robot(arm_name):
+def test_round_trip_the_station_follows_the_fake_robot(arm_name, caplog):
+    caplog.set_level(logging.INFO, logger="graspdiagram")
     scenario = without_cameras(Scenario(arm=arm_name))
     q0 = np.array(arm_spec(arm_name).home_q, float)
     lcm = DrakeLcm("memq://")
     arm = FakeArm(q0, track=True, dt=0.002, speed=1.0)
-    bridge = (PandaBridge if arm_name == "panda" else Gen3Bridge)(lcm, arm)
+    clock = SimulationClock()  # the station's and the bridge's: the real limits, in simulated seconds
+    ticker = BridgeTicker(arm.dt, clock)
+    ticker.bridge = bridge = (PandaBridge if arm_name == "panda" else Gen3Bridge)(lcm, arm, clock=ticker.now)
     builder = DiagramBuilder()
-    station = builder.AddSystem(HardwareStation(scenario, lcm=lcm))
-    builder.AddSystem(BridgeTicker(bridge, arm.dt))
+    station = builder.AddSystem(HardwareStation(scenario, lcm=lcm, clock=clock))
+    builder.AddSystem(ticker)
     simulator = Simulator(builder.Build())
     context = station.GetMyMutableContextFromRoot(simulator.get_mutable_context())
     simulator.AdvanceTo(0.2)
@@ -455,6 +472,8 @@ def test_round_trip_the_station_follows_the_fake_robot(arm_name):
     assert arm.gripper_commands[-1] == (pytest.approx(0.01), 25.0)
     assert station.GetOutputPort(ports.GRIPPER_STATE).Eval(context)[0] == pytest.approx(0.01)
     assert station.GetOutputPort(ports.FAULT).Eval(context) == ""
+    assert bridge.condition.text == "running"  # it ran the station's commands, fresh by its clock
+    assert "stale command" not in caplog.text, caplog.text  # and never held one as expired
 
 
 # -- RealSense, on a recording made with librealsense's software_device ----------------------

@@ -145,6 +145,27 @@ def test_an_interrupted_run_still_reports_what_ran():
     assert report.realtime_factor == pytest.approx(0.8)
 
 
+def test_hwsim_renders_its_first_frames_before_the_arm_status_flows():
+    # the renderer's start holds the simulation; a station must not see it as a stopped driver
+    from pydrake.lcm import DrakeLcm
+
+    from graspdiagram.hwsim.startup import through_first_frames
+
+    lcm = DrakeLcm("memq://")
+    peer = HwSim(Scenario(arm="panda"), lcm=lcm)
+    simulator = Simulator(peer)
+    simulator.Initialize()
+    seen = []
+    lcm.Subscribe("PANDA_STATUS", lambda data: seen.append("status"))
+    lcm.Subscribe("DRAKE_RGBD_CAMERA_IMAGES_wrist", lambda data: seen.append("frame"))
+    took = through_first_frames(simulator, peer)
+    lcm.HandleSubscriptions(0)
+    assert seen and set(seen) == {"frame"} and took > 0  # a frame out, no status yet
+    simulator.AdvanceTo(simulator.get_context().get_time() + 0.01)
+    lcm.HandleSubscriptions(0)
+    assert "status" in seen  # then the driver speaks
+
+
 def test_hwsim_stops_and_reports_once_the_process_it_serves_has_ended(tmp_path):
     # a rehearsal killed before it could stop its hwsim child must not leave hwsim running
     import json
@@ -179,4 +200,5 @@ def test_hwsim_stops_and_reports_once_the_process_it_serves_has_ended(tmp_path):
         hwsim.kill()
     assert hwsim.returncode == 0, ("".join(seen) + rest)[-2000:]
     result = json.loads(report.read_text())
-    assert result["interrupted"] and result["simulated_s"] > 0, result
+    # stopped by the watch, not by a duration, after at least the step it announced (0.05 s)
+    assert result["interrupted"] and result["simulated_s"] >= 0.05 - 1e-9, result

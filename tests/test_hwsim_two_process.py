@@ -56,16 +56,17 @@ def test_the_station_drives_hwsim_in_another_process(tmp_path, arm):
     assert run.returncode == 0, run.stderr[-2000:] + (tmp_path / "hwsim.log").read_text()[-2000:]
     result = json.loads(run.stdout.strip().splitlines()[-1])
     hwsim = json.loads((tmp_path / "hwsim.json").read_text())
-    result["hwsim"] = {k: hwsim[k] for k in ("realtime_factor", "windows_behind", "time_scale")}  # in the messages
-    assert hwsim["time_scale"] == result["time_scale"] == TIME_SCALE, result  # both sides read the same rate
-    assert hwsim["limits"]["status_age_limit"] == 0.05, result
-    assert result["started"] == "", result
-    assert result["faults"] == [""], result
-    assert result["moved_m"] > 0.07 and result["error_m"] < 0.003, result
-    assert result["gripper_width"] < 0.01, result
-    assert result["color"] == [640, 480] and 0.2 < result["depth_centre"] < 0.5, result
+    result["hwsim"] = {k: hwsim[k] for k in ("realtime_factor", "windows_behind", "time_scale")}
+    said = json.dumps(result)  # the whole record in every message (pytest shortens a dict)
+    assert hwsim["time_scale"] == result["time_scale"] == TIME_SCALE, said  # both sides read the same rate
+    assert hwsim["limits"]["status_age_limit"] == 0.05, said
+    assert result["started"] == "", said
+    assert result["faults"] == [""], said
+    assert result["moved_m"] > 0.07 and result["error_m"] < 0.003, said
+    assert result["gripper_width"] < 0.01, said
+    assert result["color"] == [640, 480] and 0.2 < result["depth_centre"] < 0.5, said
     if arm == "panda":
-        assert result["latency_ms"]["n"] > 50 and result["latency_ms"]["median"] < 50, result
+        assert result["latency_ms"]["n"] > 50 and result["latency_ms"]["median"] < 50, said
 
 
 def _bench_in_a_namespace(tmp_path, bench_args: str, hardware: str, timeout: int) -> dict:
@@ -101,6 +102,9 @@ def test_a_single_demo_bench_runs_against_hwsim_in_another_process(tmp_path):
     assert row["lift_height"] is not None  # judged on the world's true poses, from the other process
     # the robot's own verdict (its gripper, over LCM) and the judge's (hwsim's truth) agree
     assert row["success"] == row["robot_verdict"].startswith("held"), row
+    # the arm's commands went out all along, and their gaps are in the JSON
+    (control,) = result["control"]["per_object"]
+    assert control["publish_gaps"] > 100 and control["publish_gap_ms_max"] >= control["publish_gap_ms_p50"] > 0, control
 
 
 @pytest.mark.slow

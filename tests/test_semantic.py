@@ -134,3 +134,110 @@ def test_unsure_names_are_asked_about_before_acting(encoder, embeddings):
     # Not rescored: no confidence to go by, nothing is asked.
     free = interpret_transcript(Transcript("Robot, learn the matronome."), NAMES, embeddings, encoder=encoder)
     assert (free.intent, free.ok) == ("learn", True)
+
+
+# ---- names heard, not guessed: matching by sound, questions that converge ------------------------
+
+
+def test_a_pick_finds_a_name_learned_in_another_spelling_by_sound(encoder):
+    from graspdiagram.language.interpret import resolve_pick
+    from graspdiagram.language.pronounce import make_key
+
+    names = ["metro gnome", "battery", "mug"]
+    keys = [make_key("metro gnome", ["metronome"]), "", ""]
+    E = encoder.encode(names)
+    found = resolve_pick("metronome", names, E, keys, encoder=encoder)
+    assert found.name == "metro gnome" and found.sound >= 0.75
+    # with no key stored, the spelling's own phonemes still sound alike
+    assert resolve_pick("metronome", names, E, encoder=encoder).name == "metro gnome"
+    # ... and a name that sounds like nothing stored stays unknown
+    unknown = resolve_pick("material", names, E, keys, encoder=encoder)
+    assert unknown.name is None and "unknown object 'material'" in unknown.message
+
+
+def test_a_name_several_stored_names_hold_asks_which(encoder):
+    from graspdiagram.language.interpret import holders, resolve_pick
+
+    names = ["marker", "red marker", "blue marker", "mug"]
+    E = encoder.encode(names)
+    assert holders("marker", names) == ["marker", "red marker", "blue marker"]
+    which = resolve_pick("marker", names, E, encoder=encoder)
+    assert which.name is None and which.options == ("marker", "red marker", "blue marker")
+    assert resolve_pick("red marker", names, E, encoder=encoder).name == "red marker"
+    got = interpret_transcript(Transcript("Pick up the marker.", rescored=True), names, E, encoder=encoder)
+    assert (got.intent, got.confirms, got.options) == ("confirm", "pick", ("marker", "red marker", "blue marker"))
+    assert got.message == "which one: the marker or the red marker or the blue marker?"
+    answer = interpret_answer(got, Transcript("The red marker."), names, E, encoder=encoder)
+    assert (answer.intent, answer.match, answer.ok) == ("pick", "red marker", True)
+    refused = interpret_transcript(Transcript("Pick up the marker.", rescored=True), names, E, encoder=encoder,
+                                   confirm=None)
+    assert not refused.ok and refused.match is None
+
+
+def test_a_learns_readings_converge_and_the_turned_down_ones_are_not_asked_again(encoder, embeddings):
+    from graspdiagram.language.interpret import name_alone
+
+    assert [name_alone(t) for t in ("The metronome.", "I said metronome", "No, that's wrong.", "What?")] == \
+        ["metronome", "metronome", "", ""]
+    asked = interpret_transcript(Transcript("Robot, learn the material.", rescored=True, object_kind=LISTED, margin=5.0,
+                                            sounds_heard=0.4), NAMES, embeddings, encoder=encoder)
+    assert (asked.intent, asked.object, asked.turn) == ("confirm", "material", 1)  # not heard word for word
+    # the name again, alone: asked about in turn
+    again = interpret_answer(asked, Transcript("Metro gnome."), NAMES, embeddings, encoder=encoder)
+    assert (again.intent, again.object, again.rejected, again.turn) == ("confirm", "metro gnome", ("material",), 2)
+    assert again.message == "did you say 'metro gnome'? (yes / no)"
+    # heard the turned-down reading again: no question about it, but a request to say it again
+    same = interpret_answer(again, Transcript("Metro gnome."), NAMES, embeddings, encoder=encoder)
+    assert same.intent == "confirm" and "again" in same.message and same.turn == 3
+    assert set(same.rejected) == {"material", "metro gnome"}
+    done = interpret_answer(again, Transcript("Yes."), NAMES, embeddings, encoder=encoder)
+    assert (done.intent, done.object, done.ok) == ("learn", "metro gnome", True)
+    # the questions are bounded
+    last = interpret_answer(same, Transcript("Metronome."), NAMES, embeddings, encoder=encoder,
+                            confirm=ConfirmConfig(max_turns=3))
+    assert (last.intent, last.ok) == ("unknown", False) and "not made out" in last.message
+
+
+def test_unsure_commands_are_asked_about_rather_than_refused(encoder, embeddings):
+    # no verb made out, a stored name heard
+    got = interpret_transcript(Transcript("Robot, please catch the hammer.", rescored=True), NAMES, embeddings,
+                               encoder=encoder)
+    assert (got.intent, got.confirms, got.match) == ("confirm", "pick", "hammer")
+    assert interpret_answer(got, Transcript("Yes."), NAMES, embeddings, encoder=encoder).match == "hammer"
+    # ... but never a negated command
+    negated = interpret_transcript(Transcript("Don't pick up the hammer.", rescored=True), NAMES, embeddings,
+                                   encoder=encoder)
+    assert negated.intent == "unknown" and not negated.ok
+    # a command without an object
+    what = interpret_transcript(Transcript("Robot, learn this object.", rescored=True), NAMES, embeddings,
+                                encoder=encoder)
+    assert (what.intent, what.confirms, what.message) == ("confirm", "learn", "what is the object called?")
+    which = interpret_transcript(Transcript("Pick up the object, please.", rescored=True), NAMES, embeddings,
+                                 encoder=encoder)
+    assert (which.confirms, which.message) == ("pick", "which object should I pick up?")
+    assert interpret_answer(which, Transcript("The spoon."), NAMES, embeddings, encoder=encoder).match == "spoon"
+    # a learn of a name already stored is asked about (a mishearing is likelier than teaching it again)
+    again = interpret_transcript(Transcript("Learn the hammer.", rescored=True, object_kind=LISTED, margin=5.0,
+                                            sounds_heard=1.0), NAMES, embeddings, encoder=encoder)
+    assert again.intent == "confirm"
+    # a pick of a name near a stored one: "did you mean ...?"
+    near = interpret_transcript(Transcript("Pick up the hammers.", rescored=True), NAMES, embeddings, encoder=encoder)
+    assert near.ok or near.intent == "confirm"
+
+
+def test_commands_the_beam_did_not_hear_are_asked_about(encoder, embeddings):
+    from graspdiagram.language.interpret import listed_by_sound
+
+    # put in a plain frame by the rescoring: "Come here, come here." -> "Give me the hammer."
+    framed = interpret_transcript(Transcript("Give me the hammer.", rescored=True, framed=True), NAMES, embeddings,
+                                  encoder=encoder)
+    assert (framed.intent, framed.confirms, framed.match) == ("confirm", "pick", "hammer")
+    # a command where an answer was expected ("Take a toll." -> "Take the hammer.") is asked about too
+    asked = interpret_transcript(Transcript("Robot, learn the matronome.", rescored=True, object_kind=HEARD,
+                                            margin=5.0), NAMES, embeddings, encoder=encoder)
+    other = interpret_answer(asked, Transcript("Take the hammer.", rescored=True), NAMES, embeddings, encoder=encoder)
+    assert (other.intent, other.match) == ("confirm", "hammer")
+    # the vocabulary helps a name's spelling only where it sounds like every reading heard
+    assert listed_by_sound(["butter nife", "buttered knife"], 0.65) == "butter knife"
+    assert listed_by_sound(["material", "metro gnome"], 0.65) is None
+    assert listed_by_sound(["hand rush"], 0.65) is None  # one reading is not enough

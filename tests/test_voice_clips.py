@@ -42,7 +42,7 @@ def test_every_shipped_object_has_learn_and_pick_clips_that_parse_as_the_request
             assert len({c.text for c in clips}) == len(clips) and len({c.voice for c in clips}) == len(clips)
             for clip in clips:
                 command = parse_command(clip.text)
-                assert (clip.intent, clip.object, clip.name) == (intent, name, spoken_name(name))
+                assert (clip.intent, clip.object, clip.name) == (intent, name, spoken_name(name, manifest.config))
                 assert (command.intent, command.object) == (intent, clip.name), clip.text
 
 
@@ -53,7 +53,8 @@ def test_the_manifest_is_the_seeded_rule(manifest):
     shipped = [(c.intent, c.object, c.text, c.voice, c.wpm, c.file) for c in manifest.all_clips]
     assert sorted((c.intent, c.object, c.text, c.voice, c.wpm, c.file) for c in planned) == sorted(shipped)
     assert plan_clips(["mug"], manifest.config) == [c for c in planned if c.object == "mug"]
-    assert {c.voice for c in manifest.all_clips} == set(catalogue_voices(manifest.config))
+    assert {c.voice for c in manifest.all_clips} == set(catalogue_voices(manifest.config)) | \
+        set(catalogue_voices(manifest.config, held_out=True))
     other = plan_clips(manifest.objects, ClipConfig(seed=manifest.config.seed + 1))
     assert [c.text for c in other] != [c.text for c in planned] or \
         [c.voice for c in other] != [c.voice for c in planned]
@@ -67,12 +68,16 @@ def test_clips_load_as_16khz_speech_and_the_folder_stays_small(manifest):
         assert (info.samplerate, info.channels, info.subtype) == (16000, 1, "PCM_16"), clip.file
         audio = manifest.load(clip, sequence=7)
         assert isinstance(audio, AudioClip) and audio.rate == 16000 and audio.sequence == 7
-        assert abs(audio.seconds - clip.seconds) < 1e-3 and 0.8 < audio.seconds < 4.0
+        assert abs(audio.seconds - clip.seconds) < 1e-3 and 0.8 < audio.seconds < 4.5
         check_speech(audio.samples, audio.rate, clip.file)  # raises on silence or a steady sound
         edge = int(0.02 * audio.rate)  # trimmed: quiet at both ends, speech in between
         assert np.abs(audio.samples[:edge]).max() < 0.5 * np.abs(audio.samples).max()
         total += path.stat().st_size
-    assert total < 6e6
+    for clip in manifest.answer_clips:  # "yes" and the names said alone, slowly
+        audio = manifest.load(clip)
+        assert 0.3 < audio.seconds < 3.0 and clip.wpm == manifest.config.answer_wpm, clip.file
+        total += (manifest.folder / clip.file).stat().st_size
+    assert total < 1.2e7
 
 
 @needs_espeak
@@ -91,6 +96,36 @@ def _espeak_version() -> str:
     import subprocess
 
     return subprocess.run([espeak_path(), "--version"], capture_output=True, text=True).stdout
+
+
+def test_every_voice_has_a_yes_and_every_request_voice_says_the_name_alone(manifest):
+    config = manifest.config
+    voices = set(catalogue_voices(config)) | set(catalogue_voices(config, held_out=True))
+    assert {c.voice for c in manifest.answers[""]} == voices and {c.text for c in manifest.answers[""]} == {"yes"}
+    for name in object_names():
+        for intent in (LEARN, PICK):
+            for clip in manifest.clips(intent, name):
+                answer = manifest.answer_clip(clip.name, clip.voice, name)
+                assert answer is not None and answer.text == clip.name, (name, clip.voice)
+                assert manifest.answer_clip("yes", clip.voice, name).text == "yes"
+    assert manifest.answer_clip("kazoo", "en-us+f3", "mug") is None
+
+
+def test_the_evaluation_objects_speak_held_out_language(manifest):
+    """The imitation eval's objects: names, phrasings and voices of their own (heldout.json),
+    none of which a development object's clip uses."""
+    from graspdiagram.bench.sets import GRASP_DEV_OBJECTS, GRASP_EVAL_OBJECTS
+
+    held = manifest.config.heldout
+    assert held is not None and set(held.objects) == set(GRASP_EVAL_OBJECTS)
+    dev = [c for c in manifest.all_clips if c.object in GRASP_DEV_OBJECTS]
+    ev = [c for c in manifest.all_clips if c.object in GRASP_EVAL_OBJECTS]
+    assert len(ev) == 4 * len(GRASP_EVAL_OBJECTS) and dev
+    assert not {c.voice for c in ev} & {c.voice for c in dev}
+    phrasing = lambda c: c.text.replace(c.name, "{}")  # noqa: E731
+    assert not {phrasing(c) for c in ev} & {phrasing(c) for c in dev}
+    assert {phrasing(c) for c in ev} <= set(held.learn_phrasings + held.pick_phrasings)
+    assert all(c.name == held.name(c.object) != spoken_name(c.object) for c in ev)
 
 
 # ---- errors ------------------------------------------------------------------------------------
@@ -162,7 +197,8 @@ def test_writing_a_few_objects_keeps_the_others_and_never_mixes_two_rules(tmp_pa
     out = tmp_path / "voice"
     config = ClipConfig(seed=3)
     first = write_clips(out, ["mug", "spoon"], config, _tone, "tone 1.0")
-    assert first.objects == ["mug", "spoon"] and len(list(out.rglob("*.wav"))) == 8
+    assert first.objects == ["mug", "spoon"] and len(list(out.glob("[lp]*/*.wav"))) == 8
+    assert {c.object for c in first.answer_clips} == {"", "mug", "spoon"}
     mug_file = out / first.clips(PICK, "mug")[0].file
     (out / "pick" / "old_0.wav").write_bytes(b"stale")
     again = write_clips(out, ["spoon", "banana"], config, _tone, "tone 1.0")
@@ -170,8 +206,9 @@ def test_writing_a_few_objects_keeps_the_others_and_never_mixes_two_rules(tmp_pa
     assert mug_file.is_file() and not (out / "pick" / "old_0.wav").exists()
     readme = (out / "README.md").read_text()
     assert f"{REGENERATE} --seed 3" in readme and "tone 1.0" in readme
-    for clip in again.all_clips:
+    for clip in again.all_clips + again.answer_clips:
         assert load_manifest(out).load(clip).rate == 16000
+    assert {c.object for c in again.answer_clips} == {"", "banana", "mug", "spoon"}
     with pytest.raises(Exception, match="other settings") as err:
         write_clips(out, ["mug"], ClipConfig(seed=4), _tone, "tone 1.0")
     assert "leave out --objects" in err.value.fix
@@ -209,19 +246,31 @@ def test_the_command_makes_one_object_as_shipped(tmp_path, manifest):
 
 
 def test_whisper_hears_three_shipped_clips_as_the_right_commands(manifest):
+    """Two picks act at once; a learn acts at once when its name is new, and is confirmed first
+    when the store already holds the name (ConfirmConfig.known_learns: teaching a name again is
+    rare, a mishearing is not), the person's shipped "yes" then carrying it out."""
+    from graspdiagram.language.interpret import CONFIRM, interpret_answer
     from graspdiagram.language.rescore import CommandRecognizer
     from graspdiagram.language.semantic import default_encoder
 
     recognizer = CommandRecognizer()
     encoder = default_encoder()
-    names = sorted({c.name for c in manifest.all_clips})  # the store after every object was learned
-    embeddings = encoder.encode(names)
+    everything = sorted({c.name for c in manifest.all_clips})  # the store after every object was learned
     for intent, card, k in ((PICK, "mug", 0), (PICK, "marker_blue", 1), (LEARN, "toy_car", 0)):
         clip = manifest.clips(intent, card)[k]
-        transcript = recognizer.transcribe(manifest.load(clip), hotwords=names)
-        got = interpret_transcript(transcript, names, embeddings, encoder=encoder)
-        assert got.ok and got.intent == intent, (clip.text, transcript.text, got)
-        if intent == PICK:
-            assert got.match == clip.name, (clip.text, transcript.text, got)
-        else:
-            assert got.object.replace("-", " ") == clip.name, (clip.text, transcript.text, got)
+        stores = [everything] if intent == PICK else [[n for n in everything if n != clip.name], everything]
+        for names in stores:
+            embeddings = encoder.encode(names)
+            transcript = recognizer.transcribe(manifest.load(clip), hotwords=names)
+            got = interpret_transcript(transcript, names, embeddings, encoder=encoder)
+            if intent == LEARN and clip.name in names:  # taught again: asked about, then "yes"
+                assert (got.intent, got.confirms, got.ok) == (CONFIRM, LEARN, False), (clip.text, transcript.text, got)
+                assert got.object.replace("-", " ") == clip.name and clip.name in got.message, got
+                yes = manifest.answer_clip("yes", clip.voice, card)
+                answer = recognizer.transcribe(manifest.load(yes), hotwords=names)
+                got = interpret_answer(got, answer, names, embeddings, encoder=encoder)
+            assert got.ok and got.intent == intent, (clip.text, transcript.text, got)
+            if intent == PICK:
+                assert got.match == clip.name, (clip.text, transcript.text, got)
+            else:
+                assert got.object.replace("-", " ") == clip.name, (clip.text, transcript.text, got)

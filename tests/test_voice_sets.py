@@ -149,3 +149,45 @@ def test_sets_and_roles():
     assert (eval_config.voices, eval_config.speeds_wpm) == (seen.voices, seen.speeds_wpm)
     assert bench.bench_set(eval_config).role == "evaluation"
     assert bench.bench_set(bench.set_config("eval", seed=1)).role == "external"
+
+
+# ---- the imitation evaluation's spoken requests (models/voice, held out) ------------------------
+
+
+@pytest.fixture(scope="module")
+def clips():
+    from graspdiagram.language.voice_clips import load_manifest
+
+    return load_manifest()
+
+
+def test_the_imitation_eval_clips_use_names_and_phrasings_in_no_list(texts, clips):
+    """The eval objects' clips are called by names and said in phrasings that no list of the
+    code holds (nothing in graspdiagram/language may learn them: they live in models/voice)."""
+    from graspdiagram.bench.sets import GRASP_EVAL_OBJECTS
+
+    held = clips.config.heldout
+    assert held is not None and set(held.objects) == set(GRASP_EVAL_OBJECTS)
+    names = [held.name(card) for card in held.objects]
+    assert len(set(names)) == len(names) and all(names)
+    assert leaked_names(names, texts) == [] and not any(is_listed(n) for n in names)
+    assert leaked_phrasings(held.learn_phrasings + held.pick_phrasings, texts, COMMAND_FRAMES) == []
+    said = [c for c in clips.all_clips if c.object in GRASP_EVAL_OBJECTS]
+    assert {c.name for c in said} == set(names)
+    assert all(contains(words(c.text), words(c.name)) for c in said)
+
+
+def test_the_imitation_eval_clips_share_no_phrasing_or_voice_with_development(clips):
+    from graspdiagram.bench.sets import GRASP_DEV_OBJECTS, GRASP_EVAL_OBJECTS
+
+    def phrasing(c):
+        return words(c.text.replace(c.name, "{}"))
+
+    ev = [c for c in clips.all_clips if c.object in GRASP_EVAL_OBJECTS]
+    dev = [c for c in clips.all_clips if c.object in GRASP_DEV_OBJECTS]
+    dev_phrasings = {phrasing(c) for c in dev} | {words(t) for t in bench.DEV_PICK_TEMPLATES + bench.DEV_LEARN_TEMPLATES
+                                                   + bench.SEEN_PICK_TEMPLATES + bench.SEEN_LEARN_TEMPLATES}
+    assert not {phrasing(c) for c in ev} & dev_phrasings
+    dev_voices = {c.voice for c in dev} | set(bench.set_config("dev").voices) | set(bench.set_config("dev-seen").voices)
+    assert not {c.voice for c in ev} & dev_voices
+    assert not {c.voice for c in clips.answer_clips if c.object in GRASP_EVAL_OBJECTS} & dev_voices

@@ -132,15 +132,18 @@ def run_imitation_bench(base: Scenario, chosen: Chosen, objects: BenchObjects, m
             picks = hwsim_process_session(rehearsed, models, imitation, person, config.session, sim.timers)
             picks.demonstrated, picks.stored = dict(session.demonstrated), dict(session.stored)
             picks.start()
+            picks.built.station.command_gaps.reset()  # the picks' commands, not the start-up's
             trials.run(picks, rows, diverged)
+            control = picks.built.station.command_gaps.summary()
         hwsim = child.report
     else:
         trials.run(session, rows, diverged)
     bar.close()
     report = summarize(rows, base.arm, chosen, objects, config)
     report["station"] = HWSIM_PROCESS_STATION if hwsim_picks else "simulated"
-    if hwsim is not None:  # how well hwsim kept real time beside the diagram
+    if hwsim is not None:  # how well hwsim kept real time beside the diagram, how evenly the arm was commanded
         report["hwsim"] = {**hwsim, "windows_behind_count": len(hwsim["windows_behind"])}
+        report["control"] = control
     report["layouts_diverged"] = diverged
     if plot is not None:
         write_plot(report, plot)

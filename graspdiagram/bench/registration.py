@@ -16,14 +16,25 @@ reports. Registration timings use the simulator's true hand landmarks (see below
   `scenes` cluttered scenes (the same seeds as the registrations); per
   object the best-overlapping segment; median, mean and share >= 0.9 over all objects. In the
   eval set the same on pybullet_data's random_urdfs (shapes never looked at while tuning).
+- One object seen whole (`--object NAME --views N`, e.g. the multi-part toy car): N views of it
+  alone, as registration sees it (a random pose and a viewpoint as in a demonstration, the
+  segmenter prompted by the object's visible pixel nearest its middle, as a pinch would), and N
+  cluttered scenes holding it (3-6 others, unprompted). Per view the pieces it is cut into (the
+  segments holding >= 5% of its visible pixels) and the IoU of the best segment; "whole" = one
+  piece holding >= 90% of it. Alone, the prompted segment too (what registration keeps):
+  `prompted_whole` = it holds >= 90% of the object and is >= 90% the object. A scene whose placement fails (Drake's distance query aborts on
+  a few layouts) is generated in a child process and skipped, and counted as skipped.
 """
 
 from __future__ import annotations
 
 import math
+import multiprocessing
 import os
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,6 +45,7 @@ from tqdm import tqdm
 from graspdiagram.atomic import replacing
 from graspdiagram.bench.common import median
 from graspdiagram.bench.sets import Chosen, registration_sets
+from graspdiagram.geometry import look_at
 from graspdiagram.language.semantic import SentenceEncoder
 from graspdiagram.perception.hands.mediapipe_tracker import MediaPipeHandTracker
 from graspdiagram.perception.segmentation.tabletop import TabletopConfig, TabletopSegmenter
@@ -41,6 +53,7 @@ from graspdiagram.registration.grasp_from_hand import object_frame, pinch_frame,
 from graspdiagram.registration.register import register_object, segment_points_W
 from graspdiagram.simulated.demonstration import random_demonstration
 from graspdiagram.simulated.scenes import (
+    ClutterConfig,
     best_iou_per_object,
     generate_clutter_scene,
     mask_iou,
@@ -62,6 +75,8 @@ class RegistrationBenchConfig:
     registrations: int = 20
     scenes: int = 50
     random_urdf_scenes: int = 0
+    object_views: str = ""  # a shipped object name: the one-object views (none: skipped)
+    views: int = 50
     min_visible_px: int = 150  # objects with fewer visible pixels are not scored
     segmenter: TabletopConfig = field(default_factory=TabletopConfig)  # registration's and the IoU scenes'
 
@@ -123,6 +138,8 @@ def bench_registration(cfg: RegistrationBenchConfig, chosen: Chosen, progress: b
         "cold_encoder_load_s": cold_encoder_s,
         "goal_median_s": 0.5,
         "median_mask_iou": median([r["mask_iou"] for r in ok]),
+        "mean_mask_iou": float(np.mean([r["mask_iou"] for r in ok])) if ok else None,
+        "fraction_mask_iou_ge_0.9": _frac_ge([r["mask_iou"] for r in ok], 0.9),
         "transfer_position_error_m": {
             "median": median([r.get("transfer_pos_m") for r in ok]),
             "p90": _pct([r.get("transfer_pos_m") for r in ok], 90),
@@ -132,12 +149,140 @@ def bench_registration(cfg: RegistrationBenchConfig, chosen: Chosen, progress: b
         "rows": rows,
     }
     segmentation = segmentation_iou(cfg, chosen.seeds.start, progress)
-    return {
+    out = {
         "benchmark": "registration",
         "set": chosen.set.as_json(),
+        "segmenter": {"name": "tabletop", "prompt_whole_object": cfg.segmenter.prompt_whole_object},
         "registration": registration,
         "segmentation": segmentation,
     }
+    if cfg.object_views:
+        out["object_views"] = object_views(cfg, chosen.seeds.start, progress)
+    return out
+
+
+def object_views(cfg: RegistrationBenchConfig, first_seed: int, progress: bool = True) -> dict:
+    """How often one object is one segment: alone (prompted) and in clutter (see the docstring)."""
+    name = cfg.object_views
+    segmenter = TabletopSegmenter(cfg.segmenter)
+    names = object_names()
+    if name not in names:
+        raise ValueError(f"--object {name!r} is no shipped object")  # checked by the command first
+    out = {"object": name, "views": cfg.views, "seeds": [first_seed, first_seed + cfg.views - 1]}
+    rows = []
+    for seed in tqdm(range(first_seed, first_seed + cfg.views), desc=f"{name} alone", disable=not progress):
+        images = object_alone_view(name, seed)
+        gt = images.label == images.labels[name]
+        if gt.sum() < cfg.min_visible_px:
+            continue
+        t = time.perf_counter()
+        chosen = segmenter.segment(images.color, images.depth, images.intrinsics, points=[middle_pixel(gt)])
+        seconds = time.perf_counter() - t
+        all_segments = segmenter.segment(images.color, images.depth, images.intrinsics)
+        mask = chosen[0].mask if chosen else np.zeros_like(gt)
+        share = float((mask & gt).sum()) / max(int(gt.sum()), 1)
+        purity = float((mask & gt).sum()) / max(int(mask.sum()), 1)
+        rows.append({"seed": seed, "segment_s": seconds, "prompted_iou": _iou(gt, mask), "prompted_share": share,
+                     "prompted_whole": bool(share >= 0.9 and purity >= 0.9),
+                     **_pieces(gt, [s.mask for s in all_segments])})
+    out["alone"] = _views_summary(rows, prompted=True)
+    rows, skipped = [], []
+    others = [n for n in names if n != name]
+    for seed in tqdm(range(first_seed, first_seed + cfg.views), desc=f"{name} in clutter", disable=not progress):
+        rng = np.random.default_rng([seed, 29])
+        picked = [others[i] for i in rng.choice(len(others), int(rng.integers(3, 7)), replace=False)]
+        scene = _scene_in_child(seed, [name, *picked])
+        if scene is None:
+            skipped.append(seed)
+            continue
+        r = render_scene(scene)
+        key = next((k for k in r.object_labels if k.startswith(name)), None)
+        gt = r.label == r.object_labels[key] if key else None
+        if gt is None or gt.sum() < cfg.min_visible_px:
+            skipped.append(seed)
+            continue
+        t = time.perf_counter()
+        segments = segmenter.segment(r.color, r.depth, r.intrinsics)
+        rows.append({"seed": seed, "segment_s": time.perf_counter() - t, **_pieces(gt, [s.mask for s in segments])})
+    out["clutter"] = {**_views_summary(rows), "skipped_seeds": skipped}
+    _close_pool()
+    return out
+
+
+def object_alone_view(name: str, seed: int):
+    """One shipped object alone on the table, as a demonstration shows it (a random pose, a
+    viewpoint 45-70 cm away, 45-85 degrees above the table): render_tabletop's images."""
+    rng = np.random.default_rng([seed, 17])
+    X_WO = RigidTransform(RollPitchYaw(0, 0, rng.uniform(-math.pi, math.pi)),
+                          [rng.uniform(0.4, 0.55), rng.uniform(-0.1, 0.1), 0.0])
+    distance = rng.uniform(0.45, 0.7)
+    elevation = math.radians(rng.uniform(45, 85))
+    azimuth = rng.uniform(-math.pi, math.pi)
+    target = X_WO.translation() + np.array([0, 0, 0.03])
+    eye = target + distance * np.array([math.cos(elevation) * math.cos(azimuth),
+                                        math.cos(elevation) * math.sin(azimuth), math.sin(elevation)])
+    return render_tabletop([(name, X_WO)], look_at(eye, target))
+
+
+def middle_pixel(mask: np.ndarray) -> tuple[int, int]:
+    """(u, v) of the mask's pixel nearest its centroid: where a pinch would point."""
+    v, u = np.nonzero(mask)
+    k = int(np.argmin((u - u.mean()) ** 2 + (v - v.mean()) ** 2))
+    return int(u[k]), int(v[k])
+
+
+def _pieces(gt: np.ndarray, masks) -> dict:
+    n = max(int(gt.sum()), 1)
+    shares = sorted((float((m & gt).sum()) / n for m in masks), reverse=True)
+    pieces = sum(1 for x in shares if x >= 0.05)
+    iou = max((mask_iou(gt, m) for m in masks), default=0.0)
+    return {"pieces": pieces, "largest_share": shares[0] if shares else 0.0, "iou": iou,
+            "whole": bool(pieces == 1 and shares[0] >= 0.9)}
+
+
+def _views_summary(rows: list[dict], prompted: bool = False) -> dict:
+    out = {
+        "n": len(rows),
+        "whole_rate": float(np.mean([r["whole"] for r in rows])) if rows else None,
+        "pieces_histogram": np.bincount([r["pieces"] for r in rows]).tolist() if rows else [],
+        "mean_iou": float(np.mean([r["iou"] for r in rows])) if rows else None,
+        "median_segment_s": median([r["segment_s"] for r in rows]),
+        "rows": rows,
+    }
+    if prompted:
+        ious = [r["prompted_iou"] for r in rows]
+        out["prompted_mean_iou"] = float(np.mean(ious)) if ious else None
+        out["prompted_fraction_iou_ge_0.9"] = _frac_ge(ious, 0.9)
+        out["prompted_whole_rate"] = float(np.mean([r["prompted_whole"] for r in rows])) if rows else None
+    return out
+
+
+def _generate_scene(seed: int, candidates: list[str]):
+    """A clutter scene holding every one of `candidates` (run in the child process)."""
+    cfg = ClutterConfig(min_objects=len(candidates), max_objects=len(candidates))
+    return generate_clutter_scene(seed, candidates, cfg)
+
+
+_POOL = None
+
+
+def _close_pool() -> None:
+    global _POOL
+    if _POOL is not None:
+        _POOL.shutdown()
+        _POOL = None
+
+
+def _scene_in_child(seed: int, candidates: list[str]):
+    """generate_clutter_scene in a child process (None when it dies: a Drake abort)."""
+    global _POOL
+    if _POOL is None:
+        _POOL = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+    try:
+        return _POOL.submit(_generate_scene, seed, list(candidates)).result()
+    except BrokenProcessPool:
+        _POOL = None  # the next scene starts a fresh child
+        return None
 
 
 def segmentation_iou(cfg: RegistrationBenchConfig, first_seed: int, progress: bool = True) -> dict:

@@ -74,7 +74,8 @@ def object_trials(shared: tuple[Scenario, SingleDemoConfig, list[Demonstration],
         with hwsim_process(rehearsal_scenario(scenario)) as child:
             rehearsal = build_process_rehearsal(scenario, object_info(name).name, trainer, config)
             done = _run_object(rehearsal.runner(scenario), name, config, trials)
-        return {**done, "hwsim": child.report}  # how well hwsim kept real time beside the diagram
+        # how well hwsim kept real time beside the diagram; how evenly the diagram commanded the arm
+        return {**done, "hwsim": child.report, "control": rehearsal.built.station.command_gaps.summary()}
     if station is BenchStation.REHEARSAL:
         return _run_object(build_rehearsal(scenario, object_info(name).name, trainer, config).runner(scenario), name,
                            config, trials)
@@ -97,6 +98,15 @@ def _run_object(runner: SingleDemoRunner, model: str, config: SingleDemoConfig, 
         rows.append({"trial": i, "object": name, "x": x, "y": y, "turn_deg": turn, **judged, **grip_errors(judged),
                      "frame_ms_median": median(attempt.robot.frame_ms)})
     return {"training": info, "rows": rows}
+
+
+def _control(per_object: list[dict]) -> dict:
+    """The objects' command publish gaps (station/hardware/publish_gaps.py): each one's, and
+    the worst p99 and max over them."""
+    p99 = [c["publish_gap_ms_p99"] for c in per_object if c["publish_gap_ms_p99"] is not None]
+    worst = [c["publish_gap_ms_max"] for c in per_object if c["publish_gap_ms_max"] is not None]
+    return {"per_object": per_object, "publish_gap_ms_p99_worst": max(p99, default=None),
+            "publish_gap_ms_max": max(worst, default=None)}
 
 
 class BenchStation(enum.Enum):
@@ -174,6 +184,7 @@ def bench_single_demo(base: Scenario, trials: int, chosen: Chosen, config: Singl
         "training": per_object,
         "trial_area": dataclasses.asdict(TRIAL_AREA),
         "rows": rows,
-        **({"hwsim": [d["hwsim"] for d in done]} if station is BenchStation.HWSIM_PROCESS else {}),
+        **({"hwsim": [d["hwsim"] for d in done], "control": _control([d["control"] for d in done])}
+           if station is BenchStation.HWSIM_PROCESS else {}),
         **pool.describe(),
     }

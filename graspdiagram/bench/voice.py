@@ -255,6 +255,10 @@ def make_commands(config: VoiceBenchConfig) -> list[SpokenCommand]:
     """The benchmark's commands: per condition, a seeded draw of templates and objects (and,
     with `sample`, a seeded sample of them, in the set's order)."""
     commands = _all_commands(config)
+    if config.sample is not None and not 1 <= config.sample <= len(commands):
+        raise GraspDiagramError(f"--sample {config.sample} is not a sample of the {len(commands)} commands of the "
+                                f"{config.set} set", f"pass --sample between 1 and {len(commands)}, or leave it "
+                                "out for the whole set")
     if config.sample is not None and config.sample < len(commands):
         keep = np.random.default_rng(config.sample_seed).choice(len(commands), config.sample, replace=False)
         commands = [commands[i] for i in sorted(keep)]

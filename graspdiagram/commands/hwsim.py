@@ -3,6 +3,7 @@ hardware.time_scale: 1.0 is real time, less slows a rehearsal down)."""
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 from pathlib import Path
@@ -30,9 +31,10 @@ def run_hwsim(args) -> int:
     from pydrake.systems.analysis import Simulator
 
     from graspdiagram.commands.options import Output
-    from graspdiagram.hwsim.pacing import BEHIND, run_paced
+    from graspdiagram.hwsim.pacing import BEHIND, PacingReport, run_paced
     from graspdiagram.hwsim.peer import HwSim
     from graspdiagram.hwsim.process import stop_when_ended
+    from graspdiagram.hwsim.startup import through_first_frames
     from graspdiagram.hwsim.world import WORLD_SET_CHANNEL, WORLD_STATE_CHANNEL
     from graspdiagram.errors import ScenarioError
     from graspdiagram.scenario import load_scenario
@@ -64,6 +66,11 @@ def run_hwsim(args) -> int:
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     if args.parent_pid is not None:
         stop_when_ended(args.parent_pid)
+    try:
+        through_first_frames(simulator, peer)  # the renderer's start, before the arm's status flows
+        interrupted = False
+    except KeyboardInterrupt:  # stopped during its start: the report says so, nothing paced
+        interrupted = True
     started = []
 
     def between(context):
@@ -72,8 +79,11 @@ def run_hwsim(args) -> int:
             started.append(context.get_time())
             out.say(f"hwsim running at {hardware.time_scale:.2f}x real time")
 
-    report = run_paced(simulator, args.duration if args.duration is not None else float("inf"),
-                       report=lambda line: print(line, file=sys.stderr), between=between, rate=hardware.time_scale)
+    if interrupted:
+        report = PacingReport(rate=hardware.time_scale, interrupted=True)
+    else:
+        report = run_paced(simulator, args.duration if args.duration is not None else float("inf"),
+                           report=lambda line: print(line, file=sys.stderr), between=between, rate=hardware.time_scale)
     t = simulator.get_context().get_time()
     summary = {"arm": scenario.arm, "simulated_s": t, "wall_s": report.wall_s, "time_scale": report.rate,
                "realtime_factor": report.realtime_factor, "interrupted": report.interrupted,
@@ -85,4 +95,9 @@ def run_hwsim(args) -> int:
     out.say(f"hwsim ran {t:.1f} s at {report.realtime_factor:.2f}x real time (target {report.rate:.2f}x), "
             f"{len(report.windows_behind)} one-second (simulated) windows below {BEHIND:.2f} of it")
     out.write(summary)
-    return 0
+    # Leave without tearing the diagram down: stopped while a camera frame renders in its worker
+    # thread, the teardown joins that worker holding the GIL that the worker's log line waits
+    # for, and hwsim never exits (seen on 2 loaded cores). The report is out; the OS closes the rest.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)

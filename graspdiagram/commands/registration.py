@@ -25,6 +25,7 @@ from graspdiagram.commands.options import (
     parse_point,
 )
 from graspdiagram.errors import GraspDiagramError
+from graspdiagram.station.objects import object_names  # light (the catalogue's folder listing)
 
 
 def register(sub, bench_sub) -> None:
@@ -80,8 +81,23 @@ def register(sub, bench_sub) -> None:
     p.add_argument("--random-urdf-scenes", type=int, default=None,
                    help="scenes of pybullet_data random_urdfs (evaluation data: eval only; default 20 "
                         "with --set eval, 0 to skip)")
+    p.add_argument("--object", dest="object_views", default="", metavar="NAME",
+                   help="also render one shipped object (e.g. toy_car) in --views views alone and in clutter "
+                        "and report how often it is one segment")
+    p.add_argument("--views", type=int, default=50, help="--object: views alone and cluttered scenes, each")
+    p.add_argument("--whole-object", choices=("on", "off"), default="on",
+                   help="prompted segments grown to the whole object under the prompt (TabletopConfig."
+                        "prompt_whole_object; off: the one segment under it, as before 2026-12-20)")
     p.add_argument("--plot", type=Path, help="PNG of the per-object IoU (default: beside the JSON file)")
     p.set_defaults(func=_bench)
+
+
+def _pct(x) -> str:
+    return "-" if x is None else f"{x:.0%}"
+
+
+def _num(x) -> str:
+    return "-" if x is None else f"{x:.3f}"
 
 
 def _segmenter_args(p) -> None:
@@ -327,9 +343,16 @@ def _bench(args) -> int:
         raise GraspDiagramError(
             f"--random-urdf-scenes {urdf_scenes} with --set {args.set}: random_urdfs are evaluation data",
             "leave --random-urdf-scenes out (dev scores household scenes only), or pass --set eval")
-    chosen = choose_set(REGISTRATION_SETS, args.set, args.seed, max(args.registrations, args.scenes, urdf_scenes))
+    check_range("views", args.views, 1)
+    if args.object_views:
+        if args.object_views not in object_names():
+            raise GraspDiagramError(f"--object {args.object_views!r} is no shipped object",
+                                    f"name one of: {', '.join(object_names())}")
+    chosen = choose_set(REGISTRATION_SETS, args.set, args.seed,
+                        max(args.registrations, args.scenes, urdf_scenes, args.views if args.object_views else 0))
     cfg = RegistrationBenchConfig(registrations=args.registrations, scenes=args.scenes,
-                                  random_urdf_scenes=urdf_scenes)
+                                  random_urdf_scenes=urdf_scenes, object_views=args.object_views, views=args.views)
+    cfg.segmenter.prompt_whole_object = args.whole_object == "on"  # its own TabletopConfig (default_factory)
     out = Output(args.json)
     out.say(chosen.set.announce())
     payload = bench_registration(cfg, chosen)
@@ -340,10 +363,20 @@ def _bench(args) -> int:
             f"({reg['median_with_mediapipe_s']:.3f} s with a MediaPipe pass, "
             f"{reg['median_with_mediapipe_cpu_s']:.3f} s CPU; goal < 0.5 s; load average "
             f"{reg['load_average_1min_before_after'][0]:.1f}); "
-            f"grasp transfer error median {reg['transfer_position_error_m']['median'] * 100:.2f} cm")
+            f"grasp transfer error median {reg['transfer_position_error_m']['median'] * 100:.2f} cm; "
+            f"registration mask IoU mean {_num(reg['mean_mask_iou'])}, "
+            f"{_pct(reg['fraction_mask_iou_ge_0.9'])} at >= 0.9")
     for name, s in seg.items():
         out.say(f"segmentation ({name}): median IoU {s['median_iou']:.3f}, mean {s['mean_iou']:.3f} over "
                 f"{s['objects_scored']} objects in {s['scenes']} scenes; {s['fraction_iou_ge_0.9']:.0%} at >= 0.9")
+    views = payload.get("object_views")
+    if views:
+        a, c = views["alone"], views["clutter"]
+        out.say(f"{views['object']} alone: the prompted segment (what registration keeps) whole in "
+                f"{_pct(a['prompted_whole_rate'])} of {a['n']} views, IoU >= 0.9 in "
+                f"{_pct(a['prompted_fraction_iou_ge_0.9'])} (mean {_num(a['prompted_mean_iou'])}); unprompted one "
+                f"segment in {_pct(a['whole_rate'])}; in clutter (unprompted): one segment in "
+                f"{_pct(c['whole_rate'])} of {c['n']} scenes ({len(c['skipped_seeds'])} skipped)")
     plot = args.plot or out.beside(".png")
     if plot is not None and plot_segmentation(seg, plot) is not None:
         out.say(f"wrote {plot}")

@@ -112,6 +112,7 @@ def run_hear(args: argparse.Namespace) -> int:
 
     if (args.file is None) == (args.mic is None):
         raise AudioError("give either an audio FILE or --mic SECONDS", "e.g. graspdiagram hear command.wav")
+    check_range("beam", args.beam, 1)
     clip = audio.load_audio(args.file) if args.file else audio.record_microphone(args.mic)
     recognizer = make_recognizer(args.model, args.window, args.first_window or None, args.encoder,
                                  not args.no_denoise, not args.no_rescore, names_in_prompt=args.names_in_prompt,
@@ -174,7 +175,7 @@ def run_bench_voice(args: argparse.Namespace) -> int:
     import subprocess
 
     from graspdiagram.bench.provenance import RunRecord
-    from graspdiagram.bench.voice import bench_set, format_table, run_voice_bench, set_config
+    from graspdiagram.bench.voice import bench_set, format_table, make_commands, run_voice_bench, set_config
     from graspdiagram.language.espeak import espeak_path
 
     record = RunRecord()
@@ -186,6 +187,7 @@ def run_bench_voice(args: argparse.Namespace) -> int:
     if args.sample is not None:
         check_range("sample", args.sample, 1)
     check_range("threshold", args.threshold, -1.0, 1.0)
+    check_range("beam", args.beam, 1)
     given = dict(voices=tuple(args.voices) if args.voices else None,
                  speeds_wpm=tuple(args.speeds) if args.speeds else None,
                  commands_per_condition=args.per_condition, seed=args.seed)
@@ -197,6 +199,7 @@ def run_bench_voice(args: argparse.Namespace) -> int:
                      vad=args.vad, beam_size=args.beam, round_trip=not args.no_round_trip, sample=args.sample,
                      sample_seed=args.sample_seed, listed_similarity=args.listed_similarity)
     config = set_config(args.set, **overrides)
+    make_commands(config)  # a --sample larger than the set is refused here, before any work
     out = Output(args.json)
     out.say(bench_set(config).announce())
     report = run_voice_bench(config, progress=sys.stderr.isatty())
@@ -212,7 +215,7 @@ def run_voice_clips(args: argparse.Namespace) -> int:
     import subprocess
 
     from graspdiagram.language.espeak import espeak_path, synthesize
-    from graspdiagram.language.voice_clips import ClipConfig, folder_bytes, write_clips
+    from graspdiagram.language.voice_clips import ClipConfig, folder_bytes, load_heldout, write_clips
     from graspdiagram.station.objects import object_names
 
     exe = espeak_path()
@@ -227,10 +230,12 @@ def run_voice_clips(args: argparse.Namespace) -> int:
         raise GraspDiagramError(f"unknown object {', '.join(map(repr, unknown))}",
                                 f"pass --objects with shipped names: {', '.join(shipped)}")
     version = subprocess.run([exe, "--version"], capture_output=True, text=True).stdout.strip()
-    config = ClipConfig() if args.seed is None else ClipConfig(seed=args.seed)
+    heldout = load_heldout()  # the imitation eval's own names, phrasings and voices (models/voice/heldout.json)
+    config = ClipConfig(heldout=heldout) if args.seed is None else ClipConfig(seed=args.seed, heldout=heldout)
     manifest = write_clips(args.out, names, config, synthesize,
                            version.split("  Data at")[0] or "espeak-ng")
-    made = [c for c in manifest.all_clips if c.object in names]
+    made = [c for c in manifest.all_clips + manifest.answer_clips if c.object in names]
     print(f"wrote {len(made)} clips for {len(names)} objects into {args.out} "
-          f"({len(manifest.all_clips)} clips in all, {folder_bytes(manifest) / 1e6:.1f} MB)")
+          f"({len(manifest.all_clips) + len(manifest.answer_clips)} clips in all, "
+          f"{folder_bytes(manifest) / 1e6:.1f} MB)")
     return 0

@@ -48,7 +48,9 @@ class SessionConfig:
     step_s: float = 0.05  # the person looks and acts this often (simulated seconds)
     request_timeout_s: float = 90.0  # simulated seconds a request may take before giving up
     attempts: int = 2  # the person says a request again (another way) when it is refused
-    turns: int = 1  # "did you say X?" answered (by saying the request again) at most this often
+    # the robot's questions ("did you say X?", "which one?") the person answers per request, at
+    # most: "yes", or the name again, alone and slowly (simulated.voice.answer_words)
+    turns: int = 4
     settle_s: float = 0.8  # after the person moves objects
 
 
@@ -303,14 +305,21 @@ class _Run:
             state = s.output("state")
             heard = s.output("interpretation")
             if heard.intent == CONFIRM and heard.sequence in self.mine and heard.sequence not in self.answered:
-                # "did you say X?": the person answers by saying the request again, another way
+                # "did you say X?" / "which one?": the person answers as a person would, "yes"
+                # when it is what they said or meant, else the name again, alone and slowly
                 self.answered.add(heard.sequence)
                 row.turns += 1
-                if row.turns > cfg.turns or self.instance is None:
+                if row.turns > cfg.turns or self.instance is None or s.person is None:
                     row.message = f"the robot asked {heard.message!r}; the person did not answer again"
                     return None
-                LOG.info("asked %r: saying the request again", heard.message)
-                s.built.inbox.say(say_next(row.turns))
+                meant = s.stored.get(self.instance) if row.intent == "pick" else None
+                answer = s.person.answer(heard, self.instance, row.turns, meant)
+                if isinstance(answer, str) and s.built.voice.value != "text":  # words a listening robot cannot hear
+                    row.message = f"the robot asked {heard.message!r}; the person's answer has no audio"
+                    return None
+                LOG.info("asked %r: the person answers %r", heard.message,
+                         answer if isinstance(answer, str) else answer.source or "a clip")
+                s.built.inbox.say(answer)
             if row.intent == "learn" and state == "wait for grasp" and not pinched:
                 self._pinch()
                 pinched = True

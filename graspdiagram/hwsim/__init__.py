@@ -5,6 +5,7 @@ clock (station/hardware/clock.py).
 
 joint_station (the simulated station driven by joint targets), panda / gen3 (each arm's driver
 side and its rules: expiry, expected mode, hold), gripper (lcmt_schunk_wsg_*), cameras
-(lcmt_image_array), injection (faults a rehearsal can switch on), peer (the Diagram), pacing
-(running it in real time and saying when it falls behind).
+(lcmt_image_array), injection (faults a rehearsal can switch on), peer (the Diagram), startup
+(the cameras' first frames before the arm's status), pacing (running it in real time, or a
+fraction of it, and saying when it falls behind).
 """

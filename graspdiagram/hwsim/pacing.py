@@ -39,6 +39,7 @@ def run_paced(simulator: Simulator, duration: float, window: float = 1.0, report
     seconds (e.g. hwsim's world server putting objects where a rehearsal asked). `wall_clock`
     (steady seconds) times the windows; tests give their own."""
     simulator.set_target_realtime_rate(rate)
+    simulator.ResetStatistics()  # paced from now: time spent before (a start-up) is not made up by a pause
     context = simulator.get_mutable_context()
     start_t, start_wall = context.get_time(), wall_clock()
     result = PacingReport(rate=rate)

@@ -46,7 +46,7 @@ from graspdiagram.offload import OffloadConfig, RequestedWork, Timing
 from graspdiagram.perception.hands.system import MEDIAPIPE_LATENCY_S, MediaPipeHandTrackerSystem, SimHandTrackerSystem
 from graspdiagram.perception.matcher_system import MATCH_LATENCY_S, Matcher, MatcherConfig, MatcherSystem
 from graspdiagram.perception.segmentation.system import SEGMENT_LATENCY_S, SegmenterSystem
-from graspdiagram.perception.self_mask import SelfMask, self_depth
+from graspdiagram.perception.self_mask import GripperShape, SelfMask
 from graspdiagram.scenario import Scenario
 from graspdiagram.station import ports
 from graspdiagram.station.arms import arm_spec
@@ -167,8 +167,10 @@ def build_imitation_diagram(scenario: Scenario, models: Models, config: Imitatio
                                                                     offload=offload(lat.segmentation)))
     for name in (ports.COLOR_IMAGE, ports.DEPTH_IMAGE, ports.CAMERA_POSE):
         builder.Connect(station.GetOutputPort(name), segmenter.GetInputPort(name))
-    self_mask = builder.AddNamedSystem("self_mask", SelfMask(self_depth(station.X_GC)))
+    self_mask = builder.AddNamedSystem("self_mask", SelfMask(station.X_GC, intrinsics, GripperShape.from_envelope(
+        arm_spec(scenario.arm).gripper, arm_spec(scenario.arm).max_width)))
     builder.Connect(station.GetOutputPort(ports.DEPTH_IMAGE), self_mask.GetInputPort("depth_image"))
+    builder.Connect(station.GetOutputPort(ports.GRIPPER_STATE), self_mask.GetInputPort("gripper_state"))
     builder.Connect(self_mask.GetOutputPort("exclude_mask"), segmenter.GetInputPort("exclude_mask"))
     matcher = builder.AddNamedSystem("matcher", MatcherSystem(Matcher(models.store, models.cpcvv, cfg.matcher),
                                                               offload=offload(lat.matching)))

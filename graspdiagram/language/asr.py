@@ -67,6 +67,7 @@ class Transcript:
     object: str = ""
     readings: tuple[str, ...] = ()
     sounds_heard: float | None = None
+    framed: bool = False  # the command was put in a plain frame: the beam heard no command verb
 
 
 @runtime_checkable

@@ -32,13 +32,15 @@ from typing import Sequence
 
 import numpy as np
 
-from graspdiagram.errors import UnknownObjectError
 from graspdiagram.language import semantic
 from graspdiagram.language.asr import HEARD, Transcript
 from graspdiagram.language.intent import (LEARN, NO, PICK, UNKNOWN, YES, Command, parse_answer, parse_command,
                                           tokenize)
 from graspdiagram.language.names import name_key
+from graspdiagram.language.object_vocabulary import object_vocabulary
 from graspdiagram.language.pronounce import key_similarity, sound_similarity
+
+NAME = "name"  # a transcript that holds a name said alone (rescore.NAME)
 
 CONFIRM = "confirm"  # the robot asks "did you say X?" before acting
 
@@ -66,6 +68,15 @@ class ConfirmConfig:
     # about ("did you mean the teapot?") instead of refused.
     near_similarity: float = 0.45
     near_sound: float = 0.55
+    known_learns: bool = True  # a learn of a name already stored (teaching it again is rare; a mishearing is not)
+    unheard_verbs: bool = True  # no command verb made out, one stored name heard: "did you mean the X?"
+    missing_objects: bool = True  # a command without an object: "which object?" / "what is it called?"
+    framed: bool = True  # a command the rescoring put in a plain frame (no verb heard) is asked about
+    commands_in_answers: bool = True  # a command said where an answer was expected is asked about first
+    # A name said again, alone, for a learn: the everyday name that sounds at least this much
+    # like every reading heard for it (the question's and the answer's) is asked about first
+    # ("decadal", "t-cadle" -> "tea kettle"); 0: off. The vocabulary helps the spelling only.
+    vocabulary_sound: float = 0.65
     max_turns: int = 3  # questions about one command before it is dropped
 
 
@@ -221,8 +232,16 @@ def interpret_transcript(transcript: Transcript, names: Sequence[str], embedding
         return interpret_hypotheses([transcript.text, *transcript.alternatives], names, embeddings,
                                     threshold=threshold, encoder=encoder, keys=keys)
     result = interpret(transcript.text, names, embeddings, threshold=threshold, encoder=encoder, keys=keys)
+    if confirm is not None and result.intent == UNKNOWN and confirm.unheard_verbs:
+        named = _named_in(transcript, names)
+        if named is not None:  # "Robot, please catch the hair brush.": no verb made out, a stored name heard
+            return ask(replace(result, intent=PICK, object=named, match=named, ok=True))
+    if confirm is not None and confirm.missing_objects and result.intent in (LEARN, PICK) and not result.object:
+        return ask_what(result)
     if result.intent == LEARN and result.ok:
         result = replace(result, readings=tuple(r for r in transcript.readings if r != result.object))
+    if confirm is not None and confirm.framed and transcript.framed and result.ok and not transcript.ambiguous:
+        return ask(result)  # the beam heard no command: "Come here, come here." -> "Give me the mug."?
     if result.intent == PICK and not result.ok:
         if result.options and confirm is not None and confirm.ambiguous:
             return ask_which(result, result.options)
@@ -244,10 +263,31 @@ def interpret_transcript(transcript: Transcript, names: Sequence[str], embedding
                                       "please say it again")
     if confirm is not None and result.intent == LEARN and (
             confirm.unlisted_learns and transcript.object_kind == HEARD
+            or confirm.known_learns and any(name_key(n) == name_key(result.object) for n in names)
             or transcript.margin is not None and transcript.margin < confirm.learn_margin
             or transcript.sounds_heard is not None and transcript.sounds_heard < confirm.learn_sound):
         return ask(result)
     return result
+
+
+def _named_in(transcript: Transcript, names: Sequence[str]) -> str | None:
+    """The one stored name the recognizer's text holds word for word, when it holds no command
+    verb and is no negated command (None: none, or several)."""
+    command = parse_command(transcript.text)
+    if command.intent != UNKNOWN or command.reason != "no learn or pick verb in the sentence":
+        return None
+    said = _words(transcript.text)
+    found = [n for n in names if _words(n) and any(said[i:i + len(_words(n))] == _words(n)
+                                                  for i in range(len(said) - len(_words(n)) + 1))]
+    longest = [n for n in found if not any(o != n and len(_words(o)) > len(_words(n)) and n in o for o in found)]
+    return longest[0] if len(longest) == 1 else None
+
+
+def ask_what(result: Interpretation) -> Interpretation:
+    """The question for a command without an object: "which object?" / "what is it called?"."""
+    question = "which object should I pick up?" if result.intent == PICK else "what is the object called?"
+    return replace(result, intent=CONFIRM, confirms=result.intent, ok=False, match=None, options=(),
+                   message=question, turn=result.turn + 1)
 
 
 def _nearest(result: Interpretation, names, embeddings, keys, encoder) -> str | None:
@@ -325,12 +365,16 @@ def interpret_answer(question: Interpretation, transcript: Transcript, names: Se
     if said == NO and not name_alone(heard[0]):
         return Interpretation(text=transcript.text, message="nothing done; please say the command again")
     command = parse_command(heard[0]) if heard else Command(UNKNOWN, "")
-    if command.intent in (LEARN, PICK) and command.object:  # a new command replaces the question
-        return interpret_transcript(transcript, names, embeddings, threshold=threshold, encoder=encoder,
-                                    confirm=confirm, keys=keys)
-    spoken = [n for n in dict.fromkeys(name_alone(t) for t in heard) if n]
-    if transcript.rescored and transcript.object and transcript.intent == question.confirms:
-        spoken.append(transcript.object)  # the rescoring's reading of the bare name (a command frame)
+    if command.intent in (LEARN, PICK) and command.object:  # a new command replaces the question ...
+        result = interpret_transcript(transcript, names, embeddings, threshold=threshold, encoder=encoder,
+                                      confirm=confirm, keys=keys)
+        if result.ok and transcript.rescored and confirm is not None and confirm.commands_in_answers:
+            return ask(result)  # ... asked about first: an answer misheard as one ("Take a toll.") must not act
+        return result
+    spoken = [name_alone(t) for t in heard]
+    if transcript.rescored and transcript.object and transcript.intent in (NAME, question.confirms):
+        spoken.insert(0, transcript.object)  # the rescoring's reading of the name said alone
+    spoken = [n for n in dict.fromkeys(spoken) if n]
     if question.turn >= max_turns:
         return Interpretation(text=transcript.text, intent=UNKNOWN, object=question.object,
                               message=f"nothing done: the name was not made out after {question.turn} questions; "
@@ -342,7 +386,7 @@ def interpret_answer(question: Interpretation, transcript: Transcript, names: Se
         return replace(again, message=f"{lead}: {base}", text=transcript.text)
     if question.confirms == PICK:
         return _answer_pick(question, transcript, spoken, names, embeddings, keys, threshold, encoder)
-    return _answer_learn(question, transcript, spoken)
+    return _answer_learn(question, transcript, spoken, confirm.vocabulary_sound if confirm is not None else 0.0)
 
 
 def _answer_pick(question, transcript, spoken, names, embeddings, keys, threshold, encoder) -> Interpretation:
@@ -371,8 +415,25 @@ def _answer_pick(question, transcript, spoken, names, embeddings, keys, threshol
     return Interpretation(text=transcript.text, intent=UNKNOWN, object=spoken[0], message=best.message)
 
 
-def _answer_learn(question, transcript, spoken) -> Interpretation:
+def listed_by_sound(readings: Sequence[str], threshold: float) -> str | None:
+    """The everyday name (object_vocabulary) that sounds most like all of `readings`, when it
+    sounds at least `threshold` like each of them; None otherwise."""
+    readings = [r for r in dict.fromkeys(readings) if r]
+    if len(readings) < 2 or threshold <= 0:
+        return None
+    best, best_score = None, threshold
+    for name in object_vocabulary():
+        score = min(sound_similarity(name, r) for r in readings)
+        if score >= best_score:
+            best, best_score = name, score
+    return best
+
+
+def _answer_learn(question, transcript, spoken, vocabulary_sound: float = 0.0) -> Interpretation:
     rejected = tuple(dict.fromkeys(question.rejected + (question.object,)))
+    listed = listed_by_sound([spoken[0], question.object], vocabulary_sound) if spoken and question.object else None
+    if listed is not None and listed not in spoken:
+        spoken = [listed] + list(spoken)
     fresh = [n for n in spoken if all(sound_similarity(n, r) < SAME_READING for r in rejected)]
     if not fresh:
         again = replace(question, turn=question.turn + 1, rejected=rejected, text=transcript.text,

@@ -111,6 +111,7 @@ class Candidate:
     kind: str  # HEARD, KNOWN or LISTED
     score: float = 0.0  # log P(text | audio)
     prior: float = 0.0  # RescoreConfig.prior of its object
+    framed: bool = False  # made from a plain command frame: the beam heard no command there
 
     def total(self) -> float:
         return self.score + self.prior
@@ -196,6 +197,10 @@ def heard_phrases(hypotheses: Sequence[str], slots: Sequence[_Slot]) -> list[str
     return [p for p in dict.fromkeys(phrases) if p]
 
 
+# A name said alone (the answer to "did you say X?" / "which one?"): candidates of their own,
+# the heard words put in no command frame; a transcript may come back with this intent.
+NAME = "name"
+
 # The plain frames of a command: (text before the object, text after it, intent).
 COMMAND_FRAMES = (
     ("pick up the", ".", PICK), ("pick the", " up.", PICK), ("grab the", ".", PICK),
@@ -220,7 +225,17 @@ def frame_slots(text: str) -> list[_Slot]:
     for before, after, intent in COMMAND_FRAMES:
         prefix = lead + before if lead else before[0].upper() + before[1:]
         slots.append(_Slot(prefix, after, intent, re.sub(r"[^\w\s'-]", "", heard).lower()))
+    if not lead:  # the words alone, as a name (an answer): "T-cadle." -> "Tea kettle."
+        slots.append(_Slot("", ".", NAME, bare_words(text)))
     return slots
+
+
+def bare_words(text: str) -> str:
+    """The words of a hypothesis as a name: lower case, without punctuation or a leading article."""
+    words = re.sub(r"[^\w\s'-]", " ", text).lower().split()
+    while words and words[0] in ("the", "a", "an", "um", "uh"):
+        words = words[1:]
+    return " ".join(words)
 
 
 # ---- the recognizer ----------------------------------------------------------------------------
@@ -270,7 +285,7 @@ class CommandRecognizer:
             return False
         chosen = next((c for c in candidates if c.text == transcript.text), None)
         return (chosen is not None and bool(chosen.object) and chosen.kind in (KNOWN, LISTED)
-                and chosen.intent in (PICK, LEARN))
+                and chosen.intent in (PICK, LEARN, NAME))
 
     def score_candidates(self, decoding: Decoding, known: Sequence[str]) -> list[Candidate]:
         """The candidates of the decoding that could be chosen, scored (log P(text | audio))."""
@@ -293,6 +308,7 @@ class CommandRecognizer:
             kind = self.kind_of(command, known)
             out[text] = Candidate(text, command.intent, command.object, kind, float(score), self.config.prior(kind))
         slots = [slot for h in hypotheses for slot in command_slots(h)]
+        framed = not slots
         if not slots and self.config.command_frames:  # the best hypothesis's words only
             slots = frame_slots(hypotheses[0])
         heard_objects = heard_phrases(hypotheses, slots)
@@ -301,11 +317,16 @@ class CommandRecognizer:
             heard = slot.heard if slot.intent == LEARN or len(known) > self.config.max_known else ""
             unique.setdefault((slot.prefix, slot.suffix, heard), slot)
         slots = list(unique.values())
-        slot_states = dec.extend_many(state, [encode(slot.prefix) for slot in slots])
+        slot_states = dec.extend_many(state, [encode(slot.prefix) if slot.prefix else [] for slot in slots])
         for slot, slot_state in zip(slots, slot_states):
             names = self._names_for(slot, known, slot_state, encode)
-            texts = [f"{slot.prefix} {name}{slot.suffix}" for name, _ in names]
-            fresh = [(t, n, k, encode(f"{n}{slot.suffix}") + [tok.eot], self.prior_of(n, k, heard_objects))
+            if slot.prefix:
+                texts = [f"{slot.prefix} {name}{slot.suffix}" for name, _ in names]
+            else:  # a name alone: capitalised as a sentence
+                texts = [f"{name[:1].upper()}{name[1:]}{slot.suffix}" for name, _ in names]
+            fresh = [(t, n, k, encode(n + slot.suffix if slot.prefix else t) + [tok.eot],
+                      0.0 if slot.intent == NAME and k == KNOWN else
+                      self.prior_of(n, k, [slot.heard] if slot.intent == NAME else heard_objects))
                      for t, (n, k) in zip(texts, names) if t not in out]
             # A candidate's score only falls with each token, so one whose first token already
             # leaves it a margin below the best so far can neither win nor be a close rival
@@ -319,7 +340,8 @@ class CommandRecognizer:
                 continue
             scores = dec.score(slot_state, [tokens for _, _, _, tokens, _ in fresh])
             for (text, name, kind, _, prior), score in zip(fresh, scores):
-                out[text] = Candidate(text, slot.intent, name, kind, slot_state.prefix_score + float(score), prior)
+                out[text] = Candidate(text, slot.intent, name, kind, slot_state.prefix_score + float(score), prior,
+                                      framed=framed and slot.intent != NAME)
         return sorted(out.values(), key=lambda c: -c.score)
 
     def prior_of(self, name: str, kind: str, heard: Sequence[str]) -> float:
@@ -347,6 +369,8 @@ class CommandRecognizer:
         """(name, kind) to put in the slot: the store's names for a pick; for a learn, a
         shortlist of the vocabulary and the store (a known object may be taught again)."""
         k = self.config.shortlist
+        if slot.intent == NAME and not slot.heard:
+            return []
         if slot.intent == PICK:
             pool = [(n, KNOWN) for n in known]
             if len(pool) <= self.config.max_known:
@@ -359,7 +383,7 @@ class CommandRecognizer:
         spelling = np.array([spelling_similarity(slot.heard, n) for n, _ in pool])
         first = np.array([float(state.last_logprobs[encode(n)[0]]) for n, _ in pool])
         chosen = set(np.argsort(-spelling)[:k]) | set(np.argsort(-first)[:k])
-        if slot.intent == LEARN and self.config.sound_shortlist:
+        if slot.intent in (LEARN, NAME) and self.config.sound_shortlist:
             sound = np.array([sound_alike(slot.heard, n) for n, _ in pool])
             chosen |= set(np.argsort(-sound)[: self.config.sound_shortlist])
         return [pool[i] for i in sorted(chosen)]
@@ -372,38 +396,42 @@ class CommandRecognizer:
         base = Transcript(text=decoding.texts[0] if decoding.texts else "", no_speech_prob=decoding.no_speech_prob,
                           avg_logprob=decoding.scores[0] if decoding.scores else 0.0,
                           alternatives=tuple(decoding.texts[1:]), heard=decoding.texts[0] if decoding.texts else "")
-        actionable = [c for c in candidates if c.intent in (PICK, LEARN) and c.object]
+        actionable = [c for c in candidates if c.intent in (PICK, LEARN, NAME) and c.object]
         if not actionable:
             return base
         ranked = sorted(candidates, key=lambda c: -c.total())
         best = ranked[0]
-        if best.intent not in (PICK, LEARN) or not best.object:
+        if best.intent not in (PICK, LEARN, NAME) or not best.object:
             return replace(base, text=best.text, rescored=True, alternatives=())
-        if best.intent == LEARN:
-            longer = [c for c in ranked if c.intent == LEARN and c.object and extends(c.object, best.object)
+        if best.intent in (LEARN, NAME):
+            longer = [c for c in ranked if c.intent == best.intent and c.object and extends(c.object, best.object)
                       and c.score > best.score]
             if longer:
                 best = max(longer, key=lambda c: c.score)
         # A rival is another action: a pick of another stored name, a learn of another name.
         same = lambda c: c.intent == best.intent and _letters(c.object) == _letters(best.object)  # noqa: E731
-        nested = lambda c: c.intent == LEARN and best.intent == LEARN and (  # noqa: E731
+        nested = lambda c: c.intent == best.intent and best.intent in (LEARN, NAME) and (  # noqa: E731
             extends(c.object, best.object) or extends(best.object, c.object))
         rivals = [c for c in ranked if c is not best and c.object and not same(c) and not nested(c)
-                  and (c.intent == LEARN or c.intent == PICK and c.kind == KNOWN)]
+                  and (c.intent == LEARN and best.intent != NAME or c.intent == NAME and best.intent == NAME
+                       or c.intent == PICK and c.kind == KNOWN and best.intent != NAME)]
         ambiguous = ()
         margin = best.total() - rivals[0].total() if rivals else None
         if margin is not None and margin < self.config.ambiguity_margin:
             ambiguous = (best.object, rivals[0].object)
-        heard = [parse_command(t).object for t in decoding.texts[: self.config.max_hypotheses]]
+        heard = [parse_command(t).object if best.intent != NAME else bare_words(t)
+                 for t in decoding.texts[: self.config.max_hypotheses]]
         heard = [h for h in heard if h]
         close = [c.object for c in ranked if c.intent == best.intent and c.object
                  and best.total() - c.total() <= self.config.reading_margin]
         readings = tuple(r for r in dict.fromkeys(heard + close) if _letters(r) != _letters(best.object))
-        literal = best.kind == HEARD or any(_letters(h) == _letters(best.object) for h in heard)
+        # heard word for word: what the beam's best hypothesis says there (a runner-up's reading
+        # put in its place is a correction, asked about like any other)
+        literal = best.kind == HEARD and not best.framed or bool(heard) and _letters(heard[0]) == _letters(best.object)
         sounds = 1.0 if literal else min(0.999, max((sound_alike(best.object, h) for h in heard), default=0.0))
         return replace(base, text=best.text, rescored=True, ambiguous=ambiguous, alternatives=(),
                        object_kind=best.kind, margin=margin, intent=best.intent, object=best.object,
-                       readings=readings[:6], sounds_heard=round(sounds, 3))
+                       readings=readings[:6], sounds_heard=round(sounds, 3), framed=best.framed)
 
 
 def extends(longer: str, shorter: str) -> bool:

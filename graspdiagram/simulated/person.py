@@ -128,6 +128,12 @@ class SimulatedPerson:
         """The words of "learn X" / "pick up X" (attempt k: the k-th way of saying it)."""
         return self.voice.request(intent, self.card_name(instance), attempt)
 
+    def answer(self, question, instance: str, turn: int = 1, meant: str | None = None):
+        """The answer to the robot's question about a request for `instance` (turn k: its k-th
+        question): "yes" when the robot's reading sounds like the name (a pick: names `meant`,
+        the object's stored name), else the name again, alone and slowly."""
+        return self.voice.answer(question, self.card_name(instance), turn, meant)
+
     # -- the hand ---------------------------------------------------------------------------
     def withdraw_hand(self, station_context) -> None:
         plant_context = self.station.GetMutableSubsystemContext(self.plant, station_context)

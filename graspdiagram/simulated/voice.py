@@ -28,6 +28,7 @@ from graspdiagram.language.voice_clips import (
     ClipConfig,
     Synthesizer,
     VoiceManifest,
+    load_heldout,
     load_manifest,
     plan_request,
     render_clip,
@@ -75,12 +76,12 @@ class PersonVoice:
         self.mode = mode
         self.manifest = manifest
         self.synthesize = synthesize
-        self.config = manifest.config if manifest is not None else ClipConfig()
+        self.config = manifest.config if manifest is not None else ClipConfig(heldout=load_heldout())
         self.recordings = dict(recordings or {})  # (intent, card name) -> a WAV of one's own
 
-    @staticmethod
-    def name(card_name: str) -> str:
-        return spoken_name(card_name)
+    def name(self, card_name: str) -> str:
+        """What the person calls the object (the held-out name for an evaluation object)."""
+        return spoken_name(card_name, self.config)
 
     def request(self, intent: str, card_name: str, attempt: int = 0) -> AudioClip | str:
         own = self.recordings.get((intent, card_name))

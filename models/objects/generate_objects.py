@@ -240,22 +240,6 @@ def specs() -> list[ObjectSpec]:
     red, blue, green = (0.8, 0.1, 0.1, 1), (0.1, 0.25, 0.8, 1), (0.1, 0.6, 0.2, 1)
     yellow, orange = (0.95, 0.8, 0.1, 1), (0.95, 0.45, 0.05, 1)
     brown = (0.55, 0.35, 0.18, 1)
-    # The tape roll is a ring of box segments around a hole.
-    tape_parts = []
-    n_seg, r_mid, wall, tape_h = 8, 0.032, 0.016, 0.045
-    for i in range(n_seg):
-        a = 2 * math.pi * i / n_seg
-        seg_len = 2 * (r_mid + wall / 2) * math.tan(math.pi / n_seg) + 0.001
-        tape_parts.append(
-            Part(
-                f"ring{i}",
-                "box",
-                (wall, seg_len, tape_h),
-                (r_mid * math.cos(a), r_mid * math.sin(a), tape_h / 2),
-                (0, 0, a),
-                (0.75, 0.72, 0.68, 1) if i % 2 else (0.7, 0.67, 0.63, 1),
-            )
-        )
     return [
         ObjectSpec(
             "screwdriver",
@@ -314,16 +298,8 @@ def specs() -> list[ObjectSpec]:
         _screw("screw_short", 0.045, "short hex-head bolt"),
         _marker("marker_red", red),
         _marker("marker_blue", blue),
-        ObjectSpec(
-            "tape_roll",
-            "roll of masking tape",
-            0.09,
-            tape_parts,
-            grasp_xyz=(0, r_mid, 0.03),
-            grasp_yaw=0.0,
-            grasp_width=wall,
-            tags=["standing", "ring"],
-        ),
+        _ring("tape_roll", "roll of masking tape", 8, 0.032, 0.016, 0.045,
+              ((0.7, 0.67, 0.63, 1), (0.75, 0.72, 0.68, 1)), 0.09, grasp_z=0.03),
         ObjectSpec(
             "small_box",
             "small cardboard box",
@@ -439,15 +415,17 @@ def specs() -> list[ObjectSpec]:
 
 
 def _ring(name: str, description: str, n_seg: int, r_mid: float, wall: float, height: float,
-          rgba: tuple, mass: float) -> ObjectSpec:
-    """A ring of box segments round a hole, standing on the table (grasped across its wall)."""
+          colours: tuple, mass: float, grasp_z: float) -> ObjectSpec:
+    """A ring of box segments round a hole (segment i in colours[i % len]), standing on the
+    table, grasped across its wall."""
     parts = []
     for i in range(n_seg):
         a = 2 * math.pi * i / n_seg
         seg_len = 2 * (r_mid + wall / 2) * math.tan(math.pi / n_seg) + 0.001
         parts.append(Part(f"ring{i}", "box", (wall, seg_len, height),
-                          (r_mid * math.cos(a), r_mid * math.sin(a), height / 2), (0, 0, a), rgba))
-    return ObjectSpec(name, description, mass, parts, grasp_xyz=(0, r_mid, 0.7 * height), grasp_yaw=0.0,
+                          (r_mid * math.cos(a), r_mid * math.sin(a), height / 2), (0, 0, a),
+                          colours[i % len(colours)]))
+    return ObjectSpec(name, description, mass, parts, grasp_xyz=(0, r_mid, grasp_z), grasp_yaw=0.0,
                       grasp_width=wall, tags=["standing", "ring"])
 
 
@@ -456,7 +434,7 @@ def trait_specs() -> list[ObjectSpec]:
     ring, a tall object standing, a thin one lying): other sizes and colours, in no set of the
     household objects (models/trait_objects; docs/evaluation.md)."""
     return [
-        _ring("ring_probe", "rubber ring", 10, 0.040, 0.012, 0.030, (0.2, 0.45, 0.75, 1), 0.06),
+        _ring("ring_probe", "rubber ring", 10, 0.040, 0.012, 0.030, ((0.2, 0.45, 0.75, 1),), 0.06, grasp_z=0.021),
         ObjectSpec(
             "tall_probe",
             "tall tin can",

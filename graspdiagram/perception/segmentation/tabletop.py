@@ -15,6 +15,13 @@
    objects. Touching objects whose shared border is smooth and alike in colour stay merged.
 4. Rim: the lowest few millimetres of each object (below `min_height`) are recovered where
    their colour is unlike the table's.
+5. With prompts (a pinch in registration): the whole object under them. The segment under the
+   prompt grows by the neighbours that cannot stand on the table by themselves, being parts of
+   it: a piece that floats and rests over it (seen from above the table, inside its footprint:
+   a cabin on its chassis, a cap), or a small piece next to it, most attached to it and within
+   2 cm of its footprint (a wheel, a bumper). An object beside it stays apart even when it
+   touches it, hides its foot or lies against it (`prompt_whole_object`; tests in
+   tests/test_segmentation_whole_object.py; chosen on `bench registration --set dev`).
 
 Thresholds were chosen on rendered scenes with seeds 0-19 (bench seeds start at 1000).
 Without depth, the table is the image's dominant colour and only the colour steps apply: fine
@@ -34,6 +41,7 @@ from scipy.ndimage import find_objects
 from graspdiagram.errors import PerceptionError
 from graspdiagram.perception.segmentation.base import (
     check_images,
+    make_segment,
     parse_points,
     segments_from_labels,
     select_by_points,
@@ -68,6 +76,31 @@ class TabletopConfig:
     # output
     min_area_px: int = 120  # at 640x480; scaled with the image area
     prompt_radius_px: float = 20.0  # prompts this near a segment select it
+    # With prompts, the whole object under them: the selected segment grown by the neighbouring
+    # segments (gaps up to prompt_bridge_px) that cannot be objects of their own, being parts of
+    # it: one whose lowest point floats prompt_float_height above the table (a cap, a cabin, a
+    # head: held by what it touches), or a small one (under prompt_part_area of the object so
+    # far) that shares prompt_part_enclosure of its outline with it, more than with any other
+    # segment, and lies near its footprint (a wheel); and, while all of it floats, the neighbour
+    # it touches most (what holds it). A floating piece joins only what it rests over (below).
+    # An object standing beside it on the table stays apart. False: the one segment under the
+    # prompts (as before 2026-12-20).
+    prompt_whole_object: bool = True
+    prompt_bridge_px: int = 2
+    prompt_float_height: float = 0.015
+    prompt_part_area: float = 0.5
+    prompt_part_enclosure: float = 0.25
+    prompt_float_enclosure: float = 0.4  # a floating part shares this much of its outline with it
+    prompt_behind_fraction: float = 0.3  # a neighbour this much behind it at their border hides it
+    # a floating piece is held by a neighbour only when it rests over it: this share of its
+    # points lie, seen from above the table, inside the neighbour's footprint (its points'
+    # convex hull on the table plane, grown by prompt_support_margin). A cabin lies over its
+    # chassis; an object whose foot is hidden behind another stands beside it.
+    prompt_support_fraction: float = 0.3
+    prompt_support_margin: float = 0.005  # m
+    # a small part lies next to the object, not beside it: half of its points within this of the
+    # object's footprint (a wheel under a chassis; not a tool lying against a mug's side)
+    prompt_part_reach: float = 0.02  # m
     rim_px: int = 4  # how far the table-colour test may grow a segment downward
     table_color_sigma: float = 3.5  # "unlike the table" = this many standard deviations
     seed: int = 0
@@ -98,11 +131,82 @@ class TabletopSegmenter:
                 "pass the intrinsics (fx, fy, cx, cy) of the camera that took the depth image",
             )
         prompts = parse_points(points, rgb.shape[:2])
-        labels = self.label_image(rgb, depth, intrinsics, exclude_mask)
+        labels, height, ground = self._labels(rgb, depth, intrinsics, exclude_mask)
         segments = segments_from_labels(labels, rgb, depth, intrinsics, self.name)
         if prompts is not None:
-            return select_by_points(segments, prompts, self.config.prompt_radius_px)
+            chosen = select_by_points(segments, prompts, self.config.prompt_radius_px)
+            if chosen and self.config.prompt_whole_object:
+                chosen = [self.whole_object(labels, height, ground, chosen[0], rgb, depth, intrinsics)]
+            return chosen
         return segments
+
+    def whole_object(self, labels: np.ndarray, height: np.ndarray | None, ground: np.ndarray | None,
+                     chosen: Segment, rgb: np.ndarray, depth: np.ndarray | None,
+                     intrinsics: CameraIntrinsics | None) -> Segment:
+        """`chosen` grown by the neighbouring segments of `labels` that are parts of the same
+        object (see TabletopConfig.prompt_whole_object); `height`: each pixel's height above the
+        table (m), `ground`: its (H, W, 2) coordinates on the table plane (m); both None without
+        depth (then nothing tells a part from a neighbour: `chosen` as it is)."""
+        cfg = self.config
+        members = set(np.unique(labels[chosen.mask]).tolist()) - {0}
+        if not members or labels.max() <= 1:
+            return chosen
+        n = int(labels.max()) + 1
+        area = np.bincount(labels.ravel(), minlength=n).astype(float)
+        b = max(cfg.prompt_bridge_px, 1)
+        kernel = np.ones((2 * b + 1, 2 * b + 1), np.uint8)
+        low = np.full(n, -np.inf)
+        if height is not None:
+            for k, sl in enumerate(find_objects(labels), start=1):
+                if sl is not None:
+                    h = height[sl][labels[sl] == k]
+                    h = h[np.isfinite(h)]
+                    low[k] = float(np.percentile(h, 3)) if len(h) else -np.inf
+        outline = np.zeros(n)
+        for k, sl in enumerate(find_objects(labels), start=1):
+            if sl is not None:
+                m = (labels[sl] == k).astype(np.uint8)
+                outline[k] = float(m.sum() - cv2.erode(np.pad(m, 1), np.ones((3, 3), np.uint8))[1:-1, 1:-1].sum())
+        while True:
+            current = np.isin(labels, list(members))
+            near = cv2.dilate(current.astype(np.uint8), kernel).astype(bool) & ~current & (labels > 0)
+            shared = np.bincount(labels[near], minlength=n).astype(float)
+            size = area[list(members)].sum()
+            added = False
+            if shared[1:].any() and min(low[k] for k in members) > cfg.prompt_float_height:
+                # all of it floats: it is held by what it touches most (a cabin by its chassis),
+                # unless that hides it (its lower part may stand on the table behind that)
+                k = int(np.argmax(shared[1:])) + 1
+                if (shared[k] >= cfg.prompt_float_enclosure * min(outline[k], outline[list(members)].sum())
+                        and _behind_fraction(current, labels == k, depth, kernel) < cfg.prompt_behind_fraction
+                        and self._rests_on(current, labels == k, ground)):
+                    members.add(k)
+                    continue
+            for k in np.flatnonzero(shared > 0):
+                if k == 0 or k in members:
+                    continue
+                # floating, and not hidden behind it (an occluded object's foot may be unseen)
+                floats = (low[k] > cfg.prompt_float_height and shared[k] >= cfg.prompt_float_enclosure * outline[k]
+                          and _behind_fraction(labels == k, current, depth, kernel) < cfg.prompt_behind_fraction
+                          and self._rests_on(labels == k, current, ground))
+                part = (area[k] < cfg.prompt_part_area * size and shared[k] >= cfg.prompt_part_enclosure * outline[k]
+                        and _most_attached_to(labels, int(k), members, kernel)
+                        and _share_over(labels == k, current, ground, cfg.prompt_part_reach) >= 0.5)
+                if floats or part:
+                    members.add(int(k))
+                    added = True
+            if not added:
+                break
+        if len(members) <= 1:
+            return chosen
+        return make_segment(np.isin(labels, list(members)), rgb, depth, intrinsics, score=chosen.score,
+                            source=self.name)
+
+    def _rests_on(self, upper: np.ndarray, lower: np.ndarray, ground: np.ndarray | None) -> bool:
+        """Whether prompt_support_fraction of `upper`'s points lie over `lower`'s footprint on
+        the table plane (see TabletopConfig.prompt_support_fraction)."""
+        cfg = self.config
+        return _share_over(upper, lower, ground, cfg.prompt_support_margin) >= cfg.prompt_support_fraction
 
     def label_image(
         self,
@@ -112,6 +216,11 @@ class TabletopSegmenter:
         exclude_mask: np.ndarray | None = None,
     ) -> np.ndarray:
         """(H, W) int32: 0 for table/background, 1..N for the segments."""
+        return self._labels(rgb, depth, intrinsics, exclude_mask)[0]
+
+    def _labels(self, rgb, depth, intrinsics, exclude_mask=None):
+        """The label image, each pixel's height above the table (m) and its (H, W, 2)
+        coordinates on the table plane (m); the last two None without depth."""
         cfg = self.config
         h, w = rgb.shape[:2]
         lab = cv2.cvtColor(rgb, cv2.COLOR_RGB2LAB).astype(np.float32)
@@ -126,14 +235,14 @@ class TabletopSegmenter:
         scale = (h * w) / (640.0 * 480.0)
         min_area = max(int(cfg.min_area_px * scale), 10)
         if depth is not None:
-            fg, table, height, pts = self._foreground_from_depth(depth, intrinsics)
+            fg, table, height, pts, ground = self._foreground_from_depth(depth, intrinsics)
         else:
             fg, table = self._foreground_from_colour(lab)
-            height = pts = None
+            height = pts = ground = None
         fg &= ~exclude
         labels = np.zeros((h, w), np.int32)
         if not fg.any():
-            return labels
+            return labels, height, ground
         table_colour = _colour_stats(_features(lab[table], cfg.lightness_weight)) if table.any() else None
         # everything below works on the foreground's bounding box (plus a margin): far cheaper
         rows, cols = np.flatnonzero(fg.any(axis=1)), np.flatnonzero(fg.any(axis=0))
@@ -154,7 +263,7 @@ class TabletopSegmenter:
         regions = self._merge_regions(regions, lab_b, steps, creases)
         regions = self._grow_rim(regions, lab_b, table_colour, height_b, excl_b)
         labels[box] = _relabel_by_size(regions, min_area)
-        return labels
+        return labels, height, ground
 
     def table_plane(self, depth: np.ndarray, intrinsics: CameraIntrinsics) -> tuple[np.ndarray, float]:
         """The table plane in the camera frame: unit normal n (toward the camera) and d, with
@@ -191,7 +300,11 @@ class TabletopSegmenter:
         region = _filled_hull(table)
         with np.errstate(invalid="ignore"):
             fg = valid & region & (height > cfg.min_height) & (height < cfg.max_height)
-        return fg, table, height, pts
+        # coordinates on the table plane: two axes orthogonal to its normal
+        e1 = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        ground = pts @ np.stack([e1, np.cross(normal, e1)], axis=1).astype(np.float32)
+        return fg, table, height, pts, ground
 
     def _fit_table_plane(self, points: np.ndarray) -> tuple[np.ndarray, float]:
         """Unit normal n (toward the camera) and offset d with n.p + d = height above the plane."""
@@ -493,6 +606,56 @@ def _concave(pts, normals, axis: int, offset: int, cos_limit: float) -> np.ndarr
         concave = ((na - nb) * (pa - pb)).sum(axis=-1) < 0
         out[target] = concave & (cos < cos_limit)
     return out
+
+
+def _most_attached_to(labels: np.ndarray, k: int, members: set, kernel: np.ndarray) -> bool:
+    """Whether segment k borders the members (together) on more pixels than any other
+    segment: a small piece between two objects is a part of the one it is most attached to."""
+    near = cv2.dilate((labels == k).astype(np.uint8), kernel).astype(bool) & (labels > 0) & (labels != k)
+    if not near.any():
+        return False
+    around = labels[near]
+    inside = int(np.isin(around, list(members)).sum())
+    others = np.bincount(around[~np.isin(around, list(members))])
+    return inside > (int(others.max()) if others.size else 0)
+
+
+def _share_over(upper: np.ndarray, lower: np.ndarray, ground: np.ndarray | None, grow: float) -> float:
+    """The share of `upper`'s points that lie, on the table plane, inside `lower`'s footprint
+    (the convex hull of its points) grown by `grow` metres; 0 without depth."""
+    if ground is None:
+        return 0.0
+    # the footprint from the lower piece's inside: a border pixel of the upper one given to it
+    # would stretch the hull under the upper one
+    inner = cv2.erode(lower.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    a, b = ground[upper], ground[inner if inner.sum() >= 3 else lower]
+    a, b = a[np.isfinite(a).all(axis=1)], b[np.isfinite(b).all(axis=1)]
+    if len(a) == 0 or len(b) < 3:
+        return 0.0
+    hull = cv2.convexHull(b.astype(np.float32))
+    inside = np.array([cv2.pointPolygonTest(hull, (float(x), float(y)), True) for x, y in _thin(a)])
+    return float(np.mean(inside >= -grow))
+
+
+def _thin(points: np.ndarray, limit: int = 400) -> np.ndarray:
+    """At most `limit` of `points`, evenly strided (a footprint test needs no more)."""
+    return points[:: max(1, len(points) // limit)]
+
+
+def _behind_fraction(a: np.ndarray, b: np.ndarray, depth: np.ndarray | None, kernel: np.ndarray,
+                     tolerance: float = 0.01) -> float:
+    """The share of a's pixels next to b (within the kernel) that lie more than `tolerance`
+    farther from the camera than b's pixels there: how much b hides a at their border."""
+    if depth is None:
+        return 0.0
+    near = cv2.dilate(b.astype(np.uint8), kernel).astype(bool) & a
+    if not near.any():
+        return 0.0
+    z = np.where(b & np.isfinite(depth) & (depth > 0), depth, np.inf).astype(np.float32)
+    nearest_b = cv2.erode(z, kernel)  # the nearest of b's depths around each pixel
+    d = depth[near]
+    with np.errstate(invalid="ignore"):
+        return float(np.mean(d > nearest_b[near] + tolerance))
 
 
 def _label_boxes(labels: np.ndarray, n: int) -> list:

@@ -12,6 +12,7 @@ from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem
 
 from graspdiagram.scenario import HardwareConfig
 from graspdiagram.station.hardware.clock import Clock, utime
+from graspdiagram.station.hardware.publish_gaps import PublishGaps
 
 ARM_CHANNELS = {  # arm -> (arm command, arm status, gripper command, gripper status)
     "panda": ("PANDA_COMMAND", "PANDA_STATUS", "PANDA_HAND_COMMAND", "PANDA_HAND_STATUS"),
@@ -65,12 +66,14 @@ class GatedPublisher(LeafSystem):
     yet, or a peer told to fall silent, must publish nothing. With `stamp` (a Clock) each
     message's utime is set when it goes out: a cached output would repeat an old stamp while
     its inputs stand still; `stamp_delay` (s on that clock, 0 unconnected) backdates it (a peer
-    rehearsing a late stream). `active` unconnected: always publish.
+    rehearsing a late stream). `active` unconnected: always publish. `gaps` measures the wall-
+    clock gaps between publishes (a pause while inactive is not one).
     """
 
     def __init__(self, channel: str, lcm, period: float, model_message, stamp: Clock | None = None):
         super().__init__()
         self._channel, self._lcm, self._stamp = channel, lcm, stamp
+        self.gaps = PublishGaps()
         self._message = self.DeclareAbstractInputPort("message", AbstractValue.Make(model_message))
         self._active = self.DeclareAbstractInputPort("active", AbstractValue.Make(True))
         self._delay = self.DeclareVectorInputPort("stamp_delay", 1)
@@ -78,6 +81,7 @@ class GatedPublisher(LeafSystem):
 
     def _publish(self, context):
         if self._active.HasValue(context) and not self._active.Eval(context):
+            self.gaps.pause()
             return
         message = self._message.Eval(context)
         if self._stamp is not None:  # stamp the moment it goes out (never a cached stamp)
@@ -85,3 +89,4 @@ class GatedPublisher(LeafSystem):
             delay = float(self._delay.Eval(context)[0]) if self._delay.HasValue(context) else 0.0
             message.utime = utime(self._stamp, context) - int(delay * 1e6)
         self._lcm.Publish(self._channel, message.encode())
+        self.gaps.published()

@@ -116,4 +116,5 @@ def add_gen3_link(builder: DiagramBuilder, lcm, command_channel: str, status_cha
         status=status.get_output_port(),
         stream=StatusStream("arm_status", status_channel, lcmt_jaco_status(), status_age_limit),
         connect_commands=connect_commands,
+        command_gaps=publisher.gaps,
     )

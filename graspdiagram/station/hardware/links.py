@@ -7,6 +7,7 @@ from typing import Callable
 
 from pydrake.systems.framework import OutputPort
 
+from graspdiagram.station.hardware.publish_gaps import PublishGaps
 from graspdiagram.station.hardware.watchdog import StatusStream
 
 
@@ -16,3 +17,4 @@ class ArmLink:
     status: OutputPort  # the Python-decoded status message, for the watchdog
     stream: StatusStream  # how the watchdog judges it
     connect_commands: Callable  # (CommandGate, holding output port) -> None
+    command_gaps: PublishGaps  # the wall-clock gaps between the arm commands sent

@@ -69,4 +69,5 @@ def add_panda_link(builder: DiagramBuilder, lcm, command_channel: str, status_ch
         status=py_status.get_output_port(),
         stream=StatusStream("arm_status", status_channel, lcmt_panda_status(), status_age_limit, POSITION_MODE),
         connect_commands=connect_commands,
+        command_gaps=publisher.gaps,
     )

@@ -91,6 +91,7 @@ class HardwareStation(Diagram):
         self.control_plant = control_plant = make_control_plant(spec, np.asarray(scenario.initial_q or spec.home_q))
         limits = joint_limits(control_plant, config.limits)
         arm = ARM_LINKS[spec.name](builder, self.lcm, channels, config, dt, limits, clock)
+        self.command_gaps = arm.command_gaps  # how evenly the arm's commands go out (wall clock)
         gripper = add_wsg_gripper_link(builder, self.lcm, spec, channels.gripper_command, channels.gripper_status,
                                        config.gripper_status_age_limit)
         cameras = {name: add_lcm_camera(builder, self.lcm, name, channels.camera(name), config.camera_age_limit)
