@@ -5,6 +5,7 @@ Pure numpy (and pydrake.math for look_at's RigidTransform); nothing of graspdiag
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
@@ -47,3 +48,16 @@ def look_at(eye: Sequence[float], target: Sequence[float], up: Sequence[float] =
     x /= np.linalg.norm(x)
     y = np.cross(z, x)
     return RigidTransform(RotationMatrix(np.column_stack([x, y, z])), eye)
+
+
+def random_view_of(target: Sequence[float], rng: np.random.Generator, distance: tuple[float, float] = (0.45, 0.7),
+                   elevation_deg: tuple[float, float] = (45.0, 85.0)) -> RigidTransform:
+    """A camera pose looking at `target` from a viewpoint drawn from `rng` (in this order: the
+    distance, the elevation above the horizontal, the azimuth), as a demonstration shows an object."""
+    target = np.asarray(target, float)
+    r = rng.uniform(*distance)
+    elevation = math.radians(rng.uniform(*elevation_deg))
+    azimuth = rng.uniform(-math.pi, math.pi)
+    eye = target + r * np.array([math.cos(elevation) * math.cos(azimuth), math.cos(elevation) * math.sin(azimuth),
+                                 math.sin(elevation)])
+    return look_at(eye, target)

@@ -114,6 +114,19 @@ def test_each_fault_holds_at_once_and_names_itself(feed, expected):
     assert monitor.holding and expected in monitor.fault, monitor.fault
 
 
+def test_a_fault_is_put_down_to_the_peer_or_to_the_station_s_own_stall():
+    late_peer = Monitor(camera=False)
+    late_peer.step()
+    late_peer.step(0.01, arm_age=0.06)  # checked 10 ms ago, the status 60 ms old: the peer is late
+    stalled = Monitor(camera=False)
+    stalled.step()
+    stalled.step(0.2, arm_age=0.2)  # the station itself did not check for 200 ms
+    assert late_peer.holding and stalled.holding
+    assert [f["cause"] for f in late_peer.system.faults.latched] == ["peer"]
+    assert [f["cause"] for f in stalled.system.faults.latched] == ["diagram"]
+    assert stalled.system.faults.summary()["diagram"] == 1 and stalled.system.faults.latched[0]["check_gap_s"] > 0.19
+
+
 def test_a_stopped_camera_holds_after_its_limit():
     monitor = Monitor()
     for _ in range(4):

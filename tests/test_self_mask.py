@@ -7,7 +7,7 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.sensors import ImageDepth32F
 
-from graspdiagram.perception.self_mask import DepthSelfMask, GripperShape, SelfMask, gripper_mask, self_depth
+from graspdiagram.perception.self_mask import GripperShape, SelfMask, gripper_mask
 from graspdiagram.station.arms import arm_spec
 from graspdiagram.values import CameraIntrinsics
 
@@ -60,11 +60,8 @@ def test_a_tall_object_nearer_than_the_fingertips_stays_whole():
     top = np.zeros((480, 640), bool)
     top[60:260, 40:240] = True
     depth[top] = 0.17
-    assert 0.17 < self_depth(X_GC)  # the defect: the old rule calls the bottle's top the robot
-    old = DepthSelfMask(self_depth(X_GC))
-    ctx = old.CreateDefaultContext()
-    old.get_input_port(0).FixValue(ctx, _image(depth))
-    assert old.get_output_port(0).Eval(ctx)[top].all()
+    fingertips_C = X_GC.inverse().translation()[2]
+    assert 0.17 < fingertips_C + 0.03  # the old rule (nearer than the fingertips + 3 cm) cut it
     new = SelfMask(X_GC, INTRINSICS, SHAPE)
     ctx = new.CreateDefaultContext()
     new.GetInputPort("depth_image").FixValue(ctx, _image(depth))

@@ -78,6 +78,18 @@ def test_sim_tracker_reports_the_keypoints_as_mediapipe_would(demo):
     assert 0.001 < np.median(err) < 0.01
 
 
+def test_pixel_noise_moves_the_3d_points_with_the_pixels(demo):
+    # what registration reads (points_C) carries the image error, at the points' true depths
+    K = demo.grasp_images.intrinsics
+    exact = SimHandTracker().landmarks_from_points(demo.keypoints_W, demo.X_WC, K)[0]
+    (nh,) = SimHandTracker(SimTrackerConfig(pixel_noise=4.0, seed=2)).landmarks_from_points(
+        demo.keypoints_W, demo.X_WC, K)
+    assert np.allclose(nh.points_C[:, 2], exact.points_C[:, 2])
+    assert np.allclose(K.project(nh.points_C), nh.pixels, atol=1e-6)
+    moved_px = np.linalg.norm(nh.pixels - exact.pixels, axis=1)
+    assert 2.0 < np.median(moved_px) < 8.0 and np.linalg.norm(nh.points_C - exact.points_C, axis=1).min() > 0
+
+
 def test_registration_grasp_is_within_1cm_of_the_pinch(demo):
     from graspdiagram.registration.grasp_from_hand import transfer_grasp
     from graspdiagram.registration.register import register_object

@@ -135,6 +135,7 @@ def run_imitation_bench(base: Scenario, chosen: Chosen, objects: BenchObjects, m
             picks.built.station.command_gaps.reset()  # the picks' commands, not the start-up's
             trials.run(picks, rows, diverged)
             control = picks.built.station.command_gaps.summary()
+            faults = picks.built.station.faults.summary()
         hwsim = child.report
     else:
         trials.run(session, rows, diverged)
@@ -144,6 +145,8 @@ def run_imitation_bench(base: Scenario, chosen: Chosen, objects: BenchObjects, m
     if hwsim is not None:  # how well hwsim kept real time beside the diagram, how evenly the arm was commanded
         report["hwsim"] = {**hwsim, "windows_behind_count": len(hwsim["windows_behind"])}
         report["control"] = control
+        report["faults"] = faults  # each latched fault put down to the diagram (its own stall) or the peer
+        report["relaxed_limits"] = rehearsed.hardware.rehearsal_age_floor > 0
     report["layouts_diverged"] = diverged
     if plot is not None:
         write_plot(report, plot)

@@ -45,7 +45,7 @@ from tqdm import tqdm
 from graspdiagram.atomic import replacing
 from graspdiagram.bench.common import median
 from graspdiagram.bench.sets import Chosen, registration_sets
-from graspdiagram.geometry import look_at
+from graspdiagram.geometry import random_view_of
 from graspdiagram.language.semantic import SentenceEncoder
 from graspdiagram.perception.hands.mediapipe_tracker import MediaPipeHandTracker
 from graspdiagram.perception.segmentation.tabletop import TabletopConfig, TabletopSegmenter
@@ -215,13 +215,7 @@ def object_alone_view(name: str, seed: int):
     rng = np.random.default_rng([seed, 17])
     X_WO = RigidTransform(RollPitchYaw(0, 0, rng.uniform(-math.pi, math.pi)),
                           [rng.uniform(0.4, 0.55), rng.uniform(-0.1, 0.1), 0.0])
-    distance = rng.uniform(0.45, 0.7)
-    elevation = math.radians(rng.uniform(45, 85))
-    azimuth = rng.uniform(-math.pi, math.pi)
-    target = X_WO.translation() + np.array([0, 0, 0.03])
-    eye = target + distance * np.array([math.cos(elevation) * math.cos(azimuth),
-                                        math.cos(elevation) * math.sin(azimuth), math.sin(elevation)])
-    return render_tabletop([(name, X_WO)], look_at(eye, target))
+    return render_tabletop([(name, X_WO)], random_view_of(X_WO.translation() + [0, 0, 0.03], rng, elevation_deg=(45, 85)))
 
 
 def middle_pixel(mask: np.ndarray) -> tuple[int, int]:

@@ -75,7 +75,9 @@ def object_trials(shared: tuple[Scenario, SingleDemoConfig, list[Demonstration],
             rehearsal = build_process_rehearsal(scenario, object_info(name).name, trainer, config)
             done = _run_object(rehearsal.runner(scenario), name, config, trials)
         # how well hwsim kept real time beside the diagram; how evenly the diagram commanded the arm
-        return {**done, "hwsim": child.report, "control": rehearsal.built.station.command_gaps.summary()}
+        station = rehearsal.built.station
+        return {**done, "hwsim": child.report, "control": station.command_gaps.summary(),
+                "faults": station.faults.summary()}
     if station is BenchStation.REHEARSAL:
         return _run_object(build_rehearsal(scenario, object_info(name).name, trainer, config).runner(scenario), name,
                            config, trials)
@@ -184,7 +186,9 @@ def bench_single_demo(base: Scenario, trials: int, chosen: Chosen, config: Singl
         "training": per_object,
         "trial_area": dataclasses.asdict(TRIAL_AREA),
         "rows": rows,
-        **({"hwsim": [d["hwsim"] for d in done], "control": _control([d["control"] for d in done])}
+        **({"hwsim": [d["hwsim"] for d in done], "control": _control([d["control"] for d in done]),
+            "faults": {cause: sum(d["faults"][cause] for d in done) for cause in ("diagram", "peer")},
+            "relaxed_limits": base.hardware.rehearsal_age_floor > 0}
            if station is BenchStation.HWSIM_PROCESS else {}),
         **pool.describe(),
     }

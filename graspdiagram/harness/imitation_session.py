@@ -206,8 +206,9 @@ class ImitationSession:
 
     def _restore(self, saved, err: RuntimeError) -> str:
         """Puts the world back as it was (a diverged contact simulation cannot go on). The
-        diagram's state comes back with the context; what lives outside it (the object store,
-        the model slots) is unchanged, and the Inbox is emptied."""
+        diagram's state comes back with the context (the workers' requests and results with it:
+        offload.py resubmits a request whose result it lacks); what lives outside it, the object
+        store, is unchanged, and the Inbox is emptied."""
         why = str(err).strip().splitlines()[-1][-160:]
         LOG.warning("the simulation diverged (%s): back to t=%.2f", why, saved.get_time())
         self.root.SetTimeStateAndParametersFrom(saved)

@@ -11,8 +11,8 @@ pose) stays whole; the same in simulation and on hardware, from geometry alone.
 Inputs `depth_image` (ImageDepth32F) and `gripper_state` ([width (m), ...]; unconnected: the
 widest opening); output `exclude_mask` ((H, W) bool, True on the robot).
 
-`DepthSelfMask` is the earlier rule (every pixel nearer than the fingertips plus a margin is the
-robot's); it masks the top of anything tall, and is kept only for comparison.
+(The rule before it, every pixel nearer than the fingertips plus a margin, masked the top of
+anything tall: tests/test_self_mask.py keeps that case.)
 """
 
 from __future__ import annotations
@@ -26,11 +26,6 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageDepth32F
 
 from graspdiagram.values import CameraIntrinsics
-
-
-def self_depth(X_GC: RigidTransform, margin: float = 0.03) -> float:
-    """How near (along the optical axis) the gripper reaches in front of the camera C."""
-    return float(X_GC.inverse().translation()[2]) + margin
 
 
 @dataclass(frozen=True)
@@ -186,17 +181,3 @@ class SelfMask(LeafSystem):
         width = float(self._gripper.Eval(context)[0]) if self._gripper.HasValue(context) else self.shape.max_width
         value.set_value(self.spans(width).covers(depth))
 
-
-class DepthSelfMask(LeafSystem):
-    """The earlier rule: every pixel nearer than `max_depth` (self_depth(X_GC)) is the robot's."""
-
-    def __init__(self, max_depth: float):
-        super().__init__()
-        self.max_depth = max_depth
-        self._depth = self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
-        self.DeclareAbstractOutputPort("exclude_mask", lambda: AbstractValue.Make(np.zeros((0, 0), bool)),
-                                       self._calc)
-
-    def _calc(self, context, value) -> None:
-        depth = self._depth.Eval(context).data[:, :, 0]
-        value.set_value(np.isfinite(depth) & (depth > 0) & (depth < self.max_depth))

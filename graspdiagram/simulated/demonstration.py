@@ -13,7 +13,7 @@ from typing import Sequence
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from graspdiagram.geometry import look_at
+from graspdiagram.geometry import random_view_of
 from graspdiagram.perception.hands.sim_tracker import SimHandTracker, SimTrackerConfig
 from graspdiagram.simulated.hand import (
     PinchConfig,
@@ -98,10 +98,5 @@ def random_demonstration(seed: int, names: Sequence[str], n_distractors: int = 2
         for other, X in scene.objects:
             if np.linalg.norm(X.translation()[:2] - p0[:2]) > 0.14:
                 distractors.append((other, X))
-    distance = rng.uniform(0.45, 0.7)
-    elevation = math.radians(rng.uniform(50, 80))
-    azimuth = rng.uniform(-math.pi, math.pi)
-    target = X_WO.translation() + np.array([0, 0, 0.03])
-    eye = target + distance * np.array([math.cos(elevation) * math.cos(azimuth),
-                                        math.cos(elevation) * math.sin(azimuth), math.sin(elevation)])
-    return simulate_demonstration(name, X_WO, look_at(eye, target), distractors, tracker=tracker)
+    view = random_view_of(X_WO.translation() + [0, 0, 0.03], rng, elevation_deg=(50, 80))
+    return simulate_demonstration(name, X_WO, view, distractors, tracker=tracker)

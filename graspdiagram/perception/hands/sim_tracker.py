@@ -45,7 +45,10 @@ class SimHandTracker:
             return []
         pixels = intrinsics.project(points_C)
         if cfg.pixel_noise > 0:
+            # a tracker's error in the image: the 3D points are where the noisy pixels look, at
+            # the points' depths (as a tracker's pixels read against a depth image would be)
             pixels = pixels + self._rng.normal(0.0, cfg.pixel_noise, pixels.shape)
+            points_C = intrinsics.backproject(pixels[:, 0], pixels[:, 1], points_C[:, 2])
         if cfg.require_in_view:
             inside = (
                 (pixels[:, 0] >= 0) & (pixels[:, 0] < intrinsics.width)

@@ -103,6 +103,7 @@ class HardwareStation(Diagram):
         for camera in cameras.values():
             builder.Connect(camera.frames, monitor.GetInputPort(camera.stream.name))
         holding = monitor.GetOutputPort("holding")
+        self.faults = monitor.faults  # each latched fault, put down to the diagram or the peer
 
         X_GC = config.camera_mount.to_rigid_transform() if config.camera_mount is not None else camera_in_grasp_frame(scenario)
         # What the simulated station says of its wrist camera, for the diagrams around either.

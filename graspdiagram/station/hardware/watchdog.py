@@ -10,7 +10,10 @@ clock with a real arm):
   - the arm reports another control mode than the station commands, or a robot mode that
     ends motion (reflex, user stop, automatic error recovery).
 Any of these latches a fault: `holding` turns true at once, `fault` names what happened and the
-log gets an error. The fault clears only on a rising edge of `fault_reset` while every check
+log gets an error. A latched fault is put down to the diagram where the monitor's own gap since
+its previous check exceeded the limit it tripped (the station stalled: it could not have seen
+a fresh message), else to the peer; `faults` (a FaultTally beside the state, for benches)
+counts them. The fault clears only on a rising edge of `fault_reset` while every check
 passes. Before a stream's first message the monitor holds without latching (`fault` says what
 it waits for) and starts by itself when everything has arrived.
 """
@@ -53,9 +56,25 @@ class FrameStream:
     age_limit: float
 
 
+class FaultTally:
+    """The faults latched, each put down to the diagram (the station's own stall) or the peer.
+    A measurement beside the diagram's state (not restored with a context)."""
+
+    def __init__(self):
+        self.latched: list[dict] = []
+
+    def add(self, cause: str, what: str, time: float, check_gap_s: float | None) -> None:
+        self.latched.append({"cause": cause, "fault": what, "time": time, "check_gap_s": check_gap_s})
+
+    def summary(self) -> dict:
+        return {"diagram": sum(f["cause"] == "diagram" for f in self.latched),
+                "peer": sum(f["cause"] == "peer" for f in self.latched), "latched": list(self.latched)}
+
+
 @dataclass(frozen=True)
 class MonitorState:
     started: float | None = None  # clock time of the first check
+    checked: float | None = None  # clock time of the last check
     fault: str = ""  # latched
     fault_time: float | None = None  # simulation time at which it latched
     waiting: str = ""
@@ -76,6 +95,7 @@ class FaultMonitor(LeafSystem):
     def __init__(self, statuses: list[StatusStream], frames: list[FrameStream], period: float, clock: Clock):
         super().__init__()
         self._statuses, self._frames, self._clock = statuses, frames, clock
+        self.faults = FaultTally()
         self._inputs = {s.name: self.DeclareAbstractInputPort(s.name, AbstractValue.Make(s.model))
                         for s in (*statuses, *frames)}
         self._reset = self.DeclareVectorInputPort(ports.FAULT_RESET, 1)
@@ -90,7 +110,8 @@ class FaultMonitor(LeafSystem):
     def monitor_state(self, context) -> MonitorState:
         return context.get_abstract_state(int(self._state)).get_value()
 
-    def _problems(self, context, now: float, state: MonitorState) -> tuple[list[str], list[str], dict]:
+    def _problems(self, context, now: float, state: MonitorState) -> tuple[list[tuple[str, float]], list[str], dict]:
+        """(each problem and the limit it broke), what is awaited, the frames' arrivals."""
         problems, waiting, frames = [], [], dict(state.frames)
         for stream in self._statuses:
             message = self._inputs[stream.name].Eval(context)
@@ -99,17 +120,18 @@ class FaultMonitor(LeafSystem):
                 continue
             age = now - message.utime * 1e-6
             if age > stream.age_limit:
-                problems.append(f"{stream.name} on {stream.channel} is {age:.3f} s old (limit {stream.age_limit:.3f} s)")
+                problems.append((f"{stream.name} on {stream.channel} is {age:.3f} s old (limit {stream.age_limit:.3f} s)",
+                                 stream.age_limit))
             elif age < -stream.age_limit:  # never fresh: its clock is not this one
-                problems.append(f"{stream.name} on {stream.channel} is stamped {-age:.3f} s ahead of this clock "
-                                f"(limit {stream.age_limit:.3f} s): the clocks disagree")
+                problems.append((f"{stream.name} on {stream.channel} is stamped {-age:.3f} s ahead of this clock "
+                                 f"(limit {stream.age_limit:.3f} s): the clocks disagree", float("inf")))
             mode = getattr(message, "control_mode", 0)
             if stream.control_mode is not None and mode not in (0, stream.control_mode):
-                problems.append(f"mode mismatch: {stream.channel} reports control mode {mode}, "
-                                f"the station commands mode {stream.control_mode}")
+                problems.append((f"mode mismatch: {stream.channel} reports control mode {mode}, "
+                                 f"the station commands mode {stream.control_mode}", float("inf")))
             robot_mode = STOPPED_ROBOT_MODES.get(getattr(message, "robot_mode", 0))
             if stream.control_mode is not None and robot_mode:
-                problems.append(f"{stream.channel} reports robot mode '{robot_mode}'")
+                problems.append((f"{stream.channel} reports robot mode '{robot_mode}'", float("inf")))
         for stream in self._frames:
             stamp = _frame_stamp(self._inputs[stream.name].Eval(context))
             last = frames.get(stream.name)
@@ -118,7 +140,8 @@ class FaultMonitor(LeafSystem):
             if last is None:
                 waiting.append(f"no frames on {stream.channel} yet")
             elif now - last[1] > stream.age_limit:
-                problems.append(f"no frame on {stream.channel} for {now - last[1]:.3f} s (limit {stream.age_limit:.3f} s)")
+                problems.append((f"no frame on {stream.channel} for {now - last[1]:.3f} s (limit {stream.age_limit:.3f} s)",
+                                 stream.age_limit))
         return problems, waiting, frames
 
     def _update(self, context, state):
@@ -133,9 +156,13 @@ class FaultMonitor(LeafSystem):
             log.info("hardware fault cleared by fault_reset: %s", fault)
             fault, fault_time = "", None
         elif not fault and problems:
-            fault, fault_time = "; ".join(problems), context.get_time()
-            log.error("hardware fault, holding the arm: %s", fault)
-        new = MonitorState(started=started, fault=fault, fault_time=fault_time,
+            fault, fault_time = "; ".join(p for p, _ in problems), context.get_time()
+            gap = now - old.checked if old.checked is not None else None
+            stalled = gap is not None and gap > min(limit for _, limit in problems)
+            self.faults.add("diagram" if stalled else "peer", fault, fault_time, gap)
+            log.error("hardware fault, holding the arm: %s%s", fault,
+                      f" (the station itself stalled {gap:.3f} s)" if stalled else "")
+        new = MonitorState(started=started, checked=now, fault=fault, fault_time=fault_time,
                            waiting="waiting: " + "; ".join(waiting) if waiting else "",
                            reset_input=reset_value, frames=frames)
         state.get_mutable_abstract_state(int(self._state)).set_value(new)
