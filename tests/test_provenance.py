@@ -47,3 +47,14 @@ def test_the_scenario_hash_changes_with_the_scenario():
     assert record.finish(scenario=Scenario(arm="panda"))["scenario"]["sha256"] == panda
     assert record.finish(scenario=Scenario(arm="gen3"))["scenario"]["sha256"] != panda
     assert record.finish()["scenario"] is None
+
+
+def test_the_commit_is_the_start_s_and_a_checkout_that_moved_on_is_said(monkeypatch):
+    from graspdiagram.bench import provenance
+
+    versions = iter([{"commit": "a" * 40, "dirty": False, "package_version": "0"},
+                     {"commit": "b" * 40, "dirty": False, "package_version": "0"}])
+    monkeypatch.setattr(provenance, "code_version", lambda: next(versions))
+    record = provenance.RunRecord()  # the code loaded at the start: commit a
+    run = record.finish()  # a commit landed while it ran
+    assert run["commit"] == "a" * 40 and run["code_changed_during_run"] is True

@@ -103,6 +103,7 @@ class RunRecord:
     """Started when a bench starts (the load then), finished when it writes its JSON."""
 
     argv: list[str] = field(default_factory=lambda: list(sys.argv))
+    code: dict = field(default_factory=lambda: code_version())  # at the start: the code that was loaded
     started: str = field(default_factory=lambda: time.strftime("%Y-%m-%d %H:%M:%S %Z"))
     load_start: tuple[float, float, float] = field(default_factory=os.getloadavg)
     wall_start: float = field(default_factory=time.perf_counter)
@@ -110,7 +111,9 @@ class RunRecord:
     def finish(self, config: dict | None = None, scenario: Scenario | None = None,
                scenario_file: str | Path | None = None) -> dict:
         return {
-            **code_version(),
+            **self.code,
+            # the checkout moved on while it ran (a commit, an edit): the code above is the start's
+            "code_changed_during_run": code_version() != self.code,
             "command": self.argv,
             "config": as_plain(config or {}),
             "scenario": scenario_record(scenario, scenario_file) if scenario is not None else None,
