@@ -123,7 +123,7 @@ def test_an_imitation_pick_runs_against_hwsim_in_another_process(tmp_path):
     learn, pick = result["rows"]
     assert learn["intent"] == "learn" and learn["success"], learn
     steps = {s["step"]: s["detail"] for s in pick["steps"]}
-    assert "2 segment(s)" in steps["segment"], pick  # both objects seen in hwsim's frames
+    assert "2 segment(s)" in steps.get("segment", ""), pick  # both objects seen in hwsim's frames
     assert steps["match"].startswith("candidate"), pick
     assert pick["success"] and pick["picked"] == pick["instance"], pick  # judged on hwsim's true poses
     assert pick["grip_error_cm"] < 2.0, pick

@@ -7,6 +7,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+# torch's optimizers import torch._dynamo (and the native libraries under it) on their first
+# step. Imported here, on the thread that imports this module, so the worker thread that trains
+# never loads them beside the running simulator: that import in the worker crashed the process
+# (a segfault in the main thread's simulator step, CI on 2026-12-20).
+import torch._dynamo  # noqa: F401
+
 from graspdiagram.learning.grasp_net import GraspNet
 from graspdiagram.offload import OffloadConfig, RequestedWork
 from graspdiagram.single_demo.pipeline import SingleDemoConfig, train_for_demonstration
