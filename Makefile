@@ -59,7 +59,7 @@ demo: setup
 	$(VENV)/bin/graspdiagram demo --headless
 
 test: setup test-extras system-deps
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --durations=15
 
 clean:
 	rm -rf $(VENV) $(FRANKY_VENV) build *.egg-info
