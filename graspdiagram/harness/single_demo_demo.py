@@ -21,11 +21,11 @@ from graspdiagram.learning.grasp_train import TrainConfig, TrainingJob
 from graspdiagram.learning.grasp_weights import load_grasp_net, save_grasp_net
 from graspdiagram.scenario import ObjectPlacement, Pose, Workspace, scenario_from
 from graspdiagram.single_demo.diagram import build_single_demo_diagram
-from graspdiagram.single_demo.pipeline import SingleDemoConfig, meta_init_for
+from graspdiagram.single_demo.pipeline import SingleDemoConfig
 from graspdiagram.harness.rehearsal import build_process_rehearsal
 from graspdiagram.harness.single_demo_runner import SingleDemoRunner
 from graspdiagram.harness.teleop import record_demonstration_interactive
-from graspdiagram.single_demo.trainer import Trainer
+from graspdiagram.single_demo.trainer import Trainer, meta_init_in_child
 from graspdiagram.station.objects import object_info
 from graspdiagram.store import ObjectStore
 
@@ -113,7 +113,7 @@ def run_single_demo_session(args, say: Callable[[str], None] = print) -> dict:
         f"{100 * (info['val_accuracy'] or 0):.1f}%; weights {path}")
     say(f"3/3 grasping '{name}' after moving it ({args.attempts} attempts)")
     # Meanwhile, learn the Reptile initialisation the next object will start from.
-    meta_job = TrainingJob(lambda on_progress: meta_init_for(all_demos, config, args.seed)).start()
+    meta_job = TrainingJob(lambda on_progress: meta_init_in_child(all_demos, config, args.seed)).start()
     attempts = []
     for k in range(args.attempts):
         pose = Pose([float(rng.uniform(*ATTEMPT_AREA.x)), float(rng.uniform(*ATTEMPT_AREA.y)), 0.0],

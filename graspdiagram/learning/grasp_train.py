@@ -1,7 +1,8 @@
 """Training the grasp network: MSE on (Q, cos 2θ, sin 2θ), Adam, batch 128 (Sec. IV-C).
 
-The angle terms count only for positive crops (a negative crop has no grasp angle). Training
-can run in a background thread (TrainingJob) so that a simulation or robot keeps going.
+The angle terms count only for positive crops (a negative crop has no grasp angle). Beside a
+running simulation or robot, training runs in a child process (single_demo/trainer.py), waited
+on from a background thread (TrainingJob) or a diagram's worker.
 """
 
 from __future__ import annotations
@@ -136,9 +137,9 @@ def train_grasp_net(
 class TrainingJob:
     """Runs a training function in a background thread; poll `progress` and `done`.
 
-    `fn(**kwargs, on_progress=callback)` is e.g. train_grasp_net or a wrapper around it; the
-    callback receives (iteration, total, loss). torch releases the interpreter lock inside its
-    kernels, so a simulation or a robot loop in the main thread keeps running meanwhile.
+    `fn(**kwargs, on_progress=callback)` is e.g. a wrapper that trains in a child process and
+    waits for it; the callback receives (iteration, total, loss). Training on the thread itself,
+    beside a simulator stepping in the main thread, crashed the process (CI, 2026-12-20).
     """
 
     def __init__(self, fn: Callable, **kwargs):

@@ -1,21 +1,21 @@
 """Training the grasp network for a new demonstration, as the single-demo diagram's heavy step:
 the Trainer's `train` runs on a worker thread (graspdiagram/offload.py: the TrainerSystem), so
 the diagram, and the arm, keep running meanwhile; the supervisor asks on its `train_request`
-port and reads the TrainedNet on `train_result`."""
+port and reads the TrainedNet on `train_result`. The training itself, and the Reptile
+initialisation, run in a child process that the worker thread waits on
+(graspdiagram/child_process.py).
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-# torch's optimizers import torch._dynamo (and the native libraries under it) on their first
-# step. Imported here, on the thread that imports this module, so the worker thread that trains
-# never loads them beside the running simulator: that import in the worker crashed the process
-# (a segfault in the main thread's simulator step, CI on 2026-12-20).
-import torch._dynamo  # noqa: F401
+import torch
 
+from graspdiagram.child_process import run_in_child
 from graspdiagram.learning.grasp_net import GraspNet
 from graspdiagram.offload import OffloadConfig, RequestedWork
-from graspdiagram.single_demo.pipeline import SingleDemoConfig, train_for_demonstration
+from graspdiagram.single_demo.pipeline import SingleDemoConfig, meta_init_for, train_for_demonstration
 from graspdiagram.values import Demonstration
 
 TRAINING_LATENCY_S = 30.0  # modelled: about a training's median on 2 cores (docs/results single-demo)
@@ -44,16 +44,44 @@ class Trainer:
         self.progress = 0.0
         self.loss: float | None = None
 
+    def train(self, demo: Demonstration) -> TrainedNet:
+        """Trains for `demo` in a child process; the caller's thread (the worker's) waits."""
+        self.progress, self.loss = 0.0, None
+        state, info = run_in_child(_train, (demo, self.earlier, self.config, self.seed, as_arrays(self.meta_init)),
+                                   self._on_progress, name="grasp network training")
+        net = GraspNet(self.config.net)
+        net.load_state_dict(as_tensors(state))
+        net.eval()
+        self.progress = 1.0
+        return TrainedNet(net, info)
+
     def _on_progress(self, iteration: int, total: int, loss: float) -> None:
         self.progress, self.loss = iteration / total, loss
 
-    def train(self, demo: Demonstration) -> TrainedNet:
-        """Trains for `demo` (on the caller's thread: the worker's)."""
-        self.progress, self.loss = 0.0, None
-        net, result, info = train_for_demonstration(demo, earlier=self.earlier, config=self.config, seed=self.seed,
-                                                    meta_init=self.meta_init, on_progress=self._on_progress)
-        self.progress = 1.0
-        return TrainedNet(net, {**info, "history": result.history})
+
+def meta_init_in_child(demos: list[Demonstration], config: SingleDemoConfig, seed: int) -> dict | None:
+    """pipeline.meta_init_for, in a child process (the calling thread waits)."""
+    return as_tensors(run_in_child(_meta_init, (demos, config, seed), name="Reptile initialisation"))
+
+
+def as_arrays(state: dict | None) -> dict | None:
+    return None if state is None else {k: v.detach().cpu().numpy() for k, v in state.items()}
+
+
+def as_tensors(state: dict | None) -> dict | None:
+    return None if state is None else {k: torch.from_numpy(v) for k, v in state.items()}
+
+
+def _train(send, demo, earlier, config, seed, meta_init) -> None:
+    """In the child: train, sending progress, then the weights and the training record."""
+    net, result, info = train_for_demonstration(
+        demo, earlier=earlier, config=config, seed=seed, meta_init=as_tensors(meta_init),
+        on_progress=lambda iteration, total, loss: send.send(("progress", iteration, total, loss)))
+    send.send(("done", (as_arrays(net.state_dict()), {**info, "history": result.history})))
+
+
+def _meta_init(send, demos, config, seed) -> None:
+    send.send(("done", as_arrays(meta_init_for(demos, config, seed))))
 
 
 def trainer_system(trainer: Trainer, period_s: float, offload: OffloadConfig) -> RequestedWork:
