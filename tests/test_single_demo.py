@@ -15,25 +15,12 @@ from graspdiagram.perception.grasp_net_system import GraspNetSystem, analyse
 from graspdiagram.single_demo.trainer import TrainedNet
 from graspdiagram.station import ports
 from graspdiagram.station.ports import EeCommandMode
-from graspdiagram.values import CameraIntrinsics
 from tests.grasp_fixtures import synthetic_frame
 
 # Camera looking straight down: image +u is world +x, image +v is world -y.
 X_WC = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.5, 0.0, 0.35])
 X_WG = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.44, 0.0, 0.25])
 MOTION = DemoMotion(X_HoverGrasp=RigidTransform([0.06, 0.0, 0.2]).GetAsMatrix4(), grasp_width=0.0, grasp_force=40.0, open_width=0.08)
-INTRINSICS = CameraIntrinsics.from_fov_y(640, 480, np.radians(42.0))
-GRASP_DEPTH = 0.30  # the demonstrated grasp point (X_WG * X_HoverGrasp) below the camera
-
-
-def _point_velocity(twist, uv):
-    """World velocity of the table point the camera sees at pixel uv (at the grasp's depth)
-    under the commanded twist of G."""
-    w, v_G = np.asarray(twist[:3]), np.asarray(twist[3:])
-    k = INTRINSICS
-    p_C = np.array([(uv[0] - k.cx) * GRASP_DEPTH / k.fx, (uv[1] - k.cy) * GRASP_DEPTH / k.fy, GRASP_DEPTH])
-    p_W = X_WC.multiply(p_C)
-    return v_G + np.cross(w, p_W - X_WG.translation())
 
 
 def _image(rgb):
@@ -43,15 +30,16 @@ def _image(rgb):
     return image
 
 
-def _servo_loop(net, rgb, seconds, config=ServoConfig(), demo_frame=None, motion=MOTION):
+def _servo_loop(net, rgb, seconds, config=ServoConfig(), demo_frame=None):
     """Net + servo with a fixed image and fixed poses; returns outputs after `seconds`.
     With a demonstration frame the servo aims where the net sees the object in it."""
     builder = DiagramBuilder()
     grasp_net = builder.AddSystem(GraspNetSystem(period=0.1))
+    motion = MOTION
     if demo_frame is not None:
         reference = analyse(net, demo_frame)
-        motion = dataclasses.replace(motion, target_uv=tuple(reference.peak_uv), target_angle=reference.angle)
-    servo = builder.AddSystem(SingleDemoServo(INTRINSICS, config))
+        motion = dataclasses.replace(MOTION, target_uv=tuple(reference.peak_uv), target_angle=reference.angle)
+    servo = builder.AddSystem(SingleDemoServo((640, 480), config))
     builder.Connect(grasp_net.GetOutputPort("activation"), servo.GetInputPort("activation"))
     diagram = builder.Build()
     simulator = Simulator(diagram)
@@ -81,30 +69,13 @@ def test_servo_moves_toward_the_object_and_turns_the_right_way(trained_bar):
     activation = out["activation"]
     assert activation.peak_uv[0] == pytest.approx(390, abs=12)
     assert np.degrees(activation.angle) == pytest.approx(25, abs=8)
-    twist = out[ports.EE_TWIST_COMMAND]
-    # Image +u is world +x: what the camera sees at the peak must move toward the centre,
-    # so relative to the camera that point (and so the camera, over the table) moves +x ...
-    v_peak = _point_velocity(twist, activation.peak_uv)
-    assert v_peak[0] > 0.01 and abs(v_peak[1]) < 0.3 * v_peak[0] and abs(v_peak[2]) < 1e-9
+    w, v = np.asarray(out[ports.EE_TWIST_COMMAND][:3]), np.asarray(out[ports.EE_TWIST_COMMAND][3:])
+    # Image +u is world +x: the camera must move that way...
+    v_camera = v - np.cross(w, X_WG.translation() - X_WC.translation())
+    assert v_camera[0] > 0.01 and abs(v_camera[1]) < 0.3 * v_camera[0] and v_camera[2] == 0
     # ... and turn by -theta about its own +Z (the object appears turned by +theta).
-    w_C = X_WC.rotation().inverse() @ np.asarray(twist[:3])
+    w_C = X_WC.rotation().inverse() @ w
     assert w_C[2] < -0.1
-
-
-def test_servo_turns_about_the_peak_not_the_image_centre(trained_bar):
-    """With the peak already where the demonstration saw it but turned, the camera turns
-    about the line through the peak: the table point under the peak stays still, while one
-    under the image centre moves. (About its centre a ring looks the same at every turn.)"""
-    _, net, _, _ = trained_bar
-    rgb = synthetic_frame("bar", center=(420, 300), angle_deg=25.0)
-    peak = analyse(net, rgb)
-    motion = dataclasses.replace(MOTION, target_uv=tuple(peak.peak_uv), target_angle=0.0)
-    out = _servo_loop(net, rgb, 0.35, motion=motion)
-    assert out["status"].phase == Phase.SERVO
-    twist = out[ports.EE_TWIST_COMMAND]
-    assert np.linalg.norm(twist[:3]) > 0.1  # turning ...
-    assert np.linalg.norm(_point_velocity(twist, peak.peak_uv)[:2]) < 1e-3  # ... about the peak
-    assert np.linalg.norm(_point_velocity(twist, (INTRINSICS.cx, INTRINSICS.cy))[:2]) > 0.01
 
 
 def test_servo_converges_on_a_centred_upright_object_and_replays_the_demo(trained_bar):

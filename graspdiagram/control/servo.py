@@ -28,7 +28,6 @@ from pydrake.systems.framework import LeafSystem
 from graspdiagram.perception.grasp_net_system import GraspActivation
 from graspdiagram.station import ports
 from graspdiagram.station.ports import EeCommandMode
-from graspdiagram.values import CameraIntrinsics
 
 
 class Phase(enum.Enum):
@@ -113,11 +112,11 @@ class SingleDemoServo(LeafSystem):
     """Inputs: activation, ee_pose, camera_pose, attempt (int), motion (DemoMotion).
     Outputs: ee_twist_command, ee_pose_command, ee_command_mode, gripper_command, status."""
 
-    def __init__(self, intrinsics: CameraIntrinsics, config: ServoConfig = ServoConfig()):
+    def __init__(self, image_size: tuple[int, int], config: ServoConfig = ServoConfig()):
         super().__init__()
         self._config = config
-        self._intrinsics = intrinsics
-        self._center_uv = np.array([(intrinsics.width - 1) / 2.0, (intrinsics.height - 1) / 2.0])
+        width, height = image_size
+        self._center_uv = np.array([(width - 1) / 2.0, (height - 1) / 2.0])
         self._motion = self.DeclareAbstractInputPort("motion", AbstractValue.Make(NO_MOTION))
         self._activation = self.DeclareAbstractInputPort("activation", AbstractValue.Make(GraspActivation()))
         self._ee_pose = self.DeclareAbstractInputPort(ports.EE_POSE, AbstractValue.Make(RigidTransform()))
@@ -207,7 +206,7 @@ class SingleDemoServo(LeafSystem):
             status.target = X_WG.multiply(RigidTransform(demo.X_HoverGrasp))
             go(Phase.REPLAY)
             return np.zeros(6)
-        return self._twist_toward(context, error_px, angle, self._pivot_C(context, activation.peak_uv, demo))
+        return self._twist_toward(context, error_px, angle)
 
     def _lost_reason(self, status: ServoStatus) -> str:
         cfg = self._config
@@ -237,21 +236,9 @@ class SingleDemoServo(LeafSystem):
             v_xy *= 2.0 * cfg.search_speed / speed
         return np.array([0.0, 0.0, 0.0, v_xy[0], v_xy[1], 0.0])  # pure translation: G moves as C
 
-    def _pivot_C(self, context, peak_uv: np.ndarray, demo: DemoMotion) -> np.ndarray:
-        """The point the peak looks at, in the camera frame, at the depth of the demonstrated
-        grasp below the camera (the grasp pose's distance along the optical axis)."""
-        X_WC = self._camera_pose.Eval(context)
-        p_W_grasp = self._ee_pose.Eval(context).multiply(RigidTransform(demo.X_HoverGrasp)).translation()
-        depth = max(float(X_WC.inverse().multiply(p_W_grasp)[2]), 0.05)
-        k = self._intrinsics
-        return np.array([(peak_uv[0] - k.cx) * depth / k.fx, (peak_uv[1] - k.cy) * depth / k.fy, depth])
-
-    def _twist_toward(self, context, error_px: np.ndarray, angle: float, pivot_C: np.ndarray) -> np.ndarray:
+    def _twist_toward(self, context, error_px: np.ndarray, angle: float) -> np.ndarray:
         """Spatial velocity of G (about G's origin, in W) that moves the camera in its image
-        plane toward the peak and turns it by -θ about the line through the peak parallel to
-        the optical axis. Turning about the peak, not the image centre, keeps the peak where
-        it is while the view turns: about its centre a ring looks the same at every turn, so
-        a turn about the image centre near the ring's centre never changes the θ it reads."""
+        plane toward the peak and turns it about its optical axis by -θ."""
         cfg = self._config
         X_WC = self._camera_pose.Eval(context)
         X_WG = self._ee_pose.Eval(context)
@@ -262,10 +249,9 @@ class SingleDemoServo(LeafSystem):
             v_C *= cfg.max_speed / speed
         w_z = float(np.clip(-cfg.gain_angle * angle, -cfg.max_angular_speed, cfg.max_angular_speed))
         w_W = R_WC @ np.array([0.0, 0.0, w_z])
-        # The camera's origin moves at v_C in its image plane plus the turn about the pivot.
-        v_W = R_WC @ v_C + np.cross(w_W, R_WC @ -pivot_C)
+        v_W = R_WC @ v_C
         v_W[2] = 0.0  # stay at the hover height
-        # G's origin then moves at v_W + w x (p_G - p_C).
+        # The camera's origin should move at v_W; G's origin then moves at v_W + w x (p_G - p_C).
         v_G = v_W + np.cross(w_W, X_WG.translation() - X_WC.translation())
         return np.concatenate([w_W, v_G])
 

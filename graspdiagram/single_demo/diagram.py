@@ -35,7 +35,6 @@ from graspdiagram.single_demo.pipeline import SingleDemoConfig
 from graspdiagram.single_demo.supervisor import SingleDemoSupervisor, SupervisorConfig
 from graspdiagram.single_demo.trainer import TRAINING_LATENCY_S, Trainer, trainer_system
 from graspdiagram.station import ports
-from graspdiagram.station.cameras import camera_intrinsics
 from graspdiagram.station.factory import make_station
 
 COMMANDS = (ports.EE_POSE_COMMAND, ports.EE_TWIST_COMMAND, ports.EE_COMMAND_MODE, ports.GRIPPER_COMMAND)
@@ -78,7 +77,7 @@ def build_single_demo_diagram(scenario: Scenario, trainer: Trainer | None = None
     grasp_net = builder.AddNamedSystem("grasp_net", GraspNetSystem(period=1.0 / camera.fps,
                                                                    threads=config.train.threads))
     builder.Connect(station.GetOutputPort(ports.COLOR_IMAGE), grasp_net.GetInputPort(ports.COLOR_IMAGE))
-    servo = builder.AddNamedSystem("servo", SingleDemoServo(camera_intrinsics(camera), config.servo))
+    servo = builder.AddNamedSystem("servo", SingleDemoServo((camera.width, camera.height), config.servo))
     builder.Connect(grasp_net.GetOutputPort("activation"), servo.GetInputPort("activation"))
     for name in (ports.EE_POSE, ports.CAMERA_POSE):
         builder.Connect(station.GetOutputPort(name), servo.GetInputPort(name))
