@@ -20,7 +20,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "graspdiagram"
 # issue's five layers, learning sits on data (it reads data's datasets) and bench on
 # single_demo (it benchmarks it), so each gets its own rank.
 LAYERS = [
-    {"graspdiagram", "errors", "atomic", "paths", "values", "geometry", "inbox", "offload"},  # graspdiagram: __init__.py
+    {"graspdiagram", "errors", "atomic", "paths", "values", "geometry", "inbox", "offload", "child_process"},  # graspdiagram: __init__.py
     {"scaleout"},  # jobs in-process or on Ray: every layer above may map its jobs
     {"scenario", "store", "data", "language"},
     {"learning"},
