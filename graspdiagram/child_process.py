@@ -9,8 +9,8 @@ a thread of that process crashed it in CI, 2026-12-20).
 reports through `send`: ("progress", *values) any number of times, then ("done", value). What it
 raises comes back: a GraspDiagramError as itself, anything else as a RuntimeError with the
 child's trace; a child that dies without a result is a GraspDiagramError naming its exit code.
-Arguments and values cross as pickles written by this process's own child: plain values and
-numpy arrays (torch tensors as arrays, with no shared-memory handles).
+Arguments and values cross as pickles that only this process and its own child write: plain
+values and numpy arrays (torch tensors as arrays, with no shared-memory handles).
 """
 
 from __future__ import annotations
