@@ -47,10 +47,10 @@ class Trainer:
     def train(self, demo: Demonstration) -> TrainedNet:
         """Trains for `demo` in a child process; the caller's thread (the worker's) waits."""
         self.progress, self.loss = 0.0, None
-        state, info = run_in_child(_train, (demo, self.earlier, self.config, self.seed, as_arrays(self.meta_init)),
+        state, info = run_in_child(_train, (demo, self.earlier, self.config, self.seed, _as_arrays(self.meta_init)),
                                    self._on_progress, name="grasp network training")
         net = GraspNet(self.config.net)
-        net.load_state_dict(as_tensors(state))
+        net.load_state_dict(_as_tensors(state))
         net.eval()
         self.progress = 1.0
         return TrainedNet(net, info)
@@ -61,27 +61,27 @@ class Trainer:
 
 def meta_init_in_child(demos: list[Demonstration], config: SingleDemoConfig, seed: int) -> dict | None:
     """pipeline.meta_init_for, in a child process (the calling thread waits)."""
-    return as_tensors(run_in_child(_meta_init, (demos, config, seed), name="Reptile initialisation"))
+    return _as_tensors(run_in_child(_meta_init, (demos, config, seed), name="Reptile initialisation"))
 
 
-def as_arrays(state: dict | None) -> dict | None:
+def _as_arrays(state: dict | None) -> dict | None:
     return None if state is None else {k: v.detach().cpu().numpy() for k, v in state.items()}
 
 
-def as_tensors(state: dict | None) -> dict | None:
+def _as_tensors(state: dict | None) -> dict | None:
     return None if state is None else {k: torch.from_numpy(v) for k, v in state.items()}
 
 
 def _train(send, demo, earlier, config, seed, meta_init) -> None:
     """In the child: train, sending progress, then the weights and the training record."""
     net, result, info = train_for_demonstration(
-        demo, earlier=earlier, config=config, seed=seed, meta_init=as_tensors(meta_init),
+        demo, earlier=earlier, config=config, seed=seed, meta_init=_as_tensors(meta_init),
         on_progress=lambda iteration, total, loss: send.send(("progress", iteration, total, loss)))
-    send.send(("done", (as_arrays(net.state_dict()), {**info, "history": result.history})))
+    send.send(("done", (_as_arrays(net.state_dict()), {**info, "history": result.history})))
 
 
 def _meta_init(send, demos, config, seed) -> None:
-    send.send(("done", as_arrays(meta_init_for(demos, config, seed))))
+    send.send(("done", _as_arrays(meta_init_for(demos, config, seed))))
 
 
 def trainer_system(trainer: Trainer, period_s: float, offload: OffloadConfig) -> RequestedWork:
